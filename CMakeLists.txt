@@ -1,0 +1,66 @@
+cmake_minimum_required(VERSION 3.25)
+project(intomo VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(INTOMO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(Ceres 2.1 REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile>=1.2)
+pkg_check_modules(KISSFFT REQUIRED IMPORTED_TARGET kissfft-float)
+
+# Warnings and sanitizers are attached to targets, not set globally.
+add_library(intomo_warnings INTERFACE)
+target_compile_options(intomo_warnings INTERFACE -Wall -Wextra -Werror
+  $<$<COMPILE_LANGUAGE:C>:-Wstrict-prototypes -Wmissing-prototypes>)
+if(INTOMO_SANITIZE)
+  target_compile_options(intomo_warnings INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(intomo_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_library(intomo STATIC
+  src/status.c
+  src/decode.c
+  src/contour.c
+  src/trajectory.c
+  src/fit.c
+  src/fit_ceres.cc
+  src/export.c
+  src/gltf_write.cc)
+target_include_directories(intomo PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_compile_definitions(intomo PRIVATE INTOMO_VERSION_STRING="${PROJECT_VERSION}")
+target_link_libraries(intomo
+  PRIVATE intomo_warnings Ceres::ceres TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+          PkgConfig::KISSFFT PkgConfig::SNDFILE m)
+set_target_properties(intomo PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_executable(intomo_cli src/cli/main.c)
+target_link_libraries(intomo_cli PRIVATE intomo intomo_warnings m)
+set_target_properties(intomo_cli PROPERTIES OUTPUT_NAME intomo
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# Test and sample tooling: a voice synthesiser with a known F0 track.
+add_executable(synth_voice scripts/synth_voice.c)
+target_link_libraries(synth_voice PRIVATE intomo_warnings PkgConfig::SNDFILE m)
+set_target_properties(synth_voice PROPERTIES OUTPUT_NAME synth-voice
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

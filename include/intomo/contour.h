@@ -1,0 +1,74 @@
+/* intomo — stage 2: the intonation contour P(t): F0, voicing, loudness. */
+#ifndef INTOMO_CONTOUR_H
+#define INTOMO_CONTOUR_H
+
+#include <stddef.h>
+
+#include "intomo/decode.h"
+#include "intomo/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum intomo_feature {
+  INTOMO_FEATURE_PITCH = 0, /* semitones above the clip's robust F0 floor */
+  INTOMO_FEATURE_LOUDNESS   /* dB above the clip's noise floor */
+} intomo_feature;
+
+/* Analysis options. Zero in any field means its default. */
+typedef struct intomo_contour_options {
+  double hop_s;             /* frame hop; default 0.010 */
+  double f0_min_hz;         /* lowest F0 searched; default 60 */
+  double f0_max_hz;         /* highest F0 searched; default 800 */
+  double yin_threshold;     /* YIN aperiodicity threshold; default 0.15 */
+  double floor_percentile;  /* percentile of voiced F0 taken as P = 0; default 5 */
+  intomo_feature feature;   /* default INTOMO_FEATURE_PITCH */
+} intomo_contour_options;
+
+/* A contour on a fixed hop. Plain data: all arrays have frame_count entries,
+ * belong to the struct and are released by intomo_contour_destroy(). */
+typedef struct intomo_contour {
+  size_t frame_count;
+  double hop_s;
+  double *time_s;       /* frame centre, seconds from the start of the input */
+  double *f0_hz;        /* 0 where unvoiced */
+  double *voiced_prob;  /* 0 .. 1 */
+  double *loudness_db;  /* RMS level, dB re full scale (>= -120) */
+  double *feature;      /* P >= 0; bridged across unvoiced frames inside the
+                           active region; 0 outside it */
+  double *weight;       /* fit weight per frame: 1 voiced, lower where bridged,
+                           0 outside the active region */
+  size_t active_first;  /* first frame of the active region (inclusive) */
+  size_t active_last;   /* last frame of the active region (inclusive) */
+  double floor_hz;      /* F0 that maps to P = 0 (pitch feature), else 0 */
+  intomo_feature feature_kind;
+} intomo_contour;
+
+/* Analyses audio into *out. name is used only in messages. Fails with
+ * INTOMO_ERR_NO_VOICE ("no voiced sound found in NAME") when fewer than
+ * 100 ms of voiced sound are found, and when the feature does not vary
+ * enough over the active region to drive a motion. On success *out owns its
+ * arrays (intomo_contour_destroy); on failure *out is zeroed. */
+intomo_status intomo_contour_analyse(const intomo_audio *audio,
+                                     const intomo_contour_options *options,
+                                     const char *name, intomo_contour *out,
+                                     intomo_error *err);
+
+/* Builds a contour from a feature series sampled every hop_s seconds from
+ * time 0 (for synthetic tests and callers with their own analysis): every
+ * frame voiced with weight 1, f0 and loudness 0, the active region the whole
+ * series. Needs frame_count >= 2, hop_s > 0, finite feature >= 0. */
+intomo_status intomo_contour_from_feature(const double *feature,
+                                          size_t frame_count, double hop_s,
+                                          intomo_contour *out,
+                                          intomo_error *err);
+
+/* Frees what *contour owns and zeroes it. NULL is fine. */
+void intomo_contour_destroy(intomo_contour *contour);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

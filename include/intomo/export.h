@@ -1,0 +1,112 @@
+/* intomo — stage 5: export the motion (glTF 2.0 clip, CSV), atomically. */
+#ifndef INTOMO_EXPORT_H
+#define INTOMO_EXPORT_H
+
+#include <stddef.h>
+
+#include "intomo/contour.h"
+#include "intomo/fit.h"
+#include "intomo/status.h"
+#include "intomo/trajectory.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* A byte buffer owned by whoever holds it; free with intomo_bytes_destroy. */
+typedef struct intomo_bytes {
+  unsigned char *data;
+  size_t size;
+} intomo_bytes;
+
+void intomo_bytes_destroy(intomo_bytes *bytes); /* NULL is fine */
+
+typedef enum intomo_gltf_format {
+  INTOMO_GLTF_BINARY = 0, /* one .glb file */
+  INTOMO_GLTF_TEXT        /* .gltf JSON plus a .bin buffer beside it */
+} intomo_gltf_format;
+
+/* Clip options. Zero in any field means its default. */
+typedef struct intomo_clip_options {
+  double fps;              /* key rate; default 60, range 1 .. 1000 */
+  const char *input_name;  /* written into the clip's extras; may be NULL */
+} intomo_clip_options;
+
+/* The key times of a clip: 0, 1/fps, 2/fps, ... and exactly duration_s last
+ * (a key closer than 1e-4 s before the end is dropped so times stay strictly
+ * increasing after a float cast). *times_s is malloc'd (free()). */
+intomo_status intomo_clip_key_times(double duration_s, double fps,
+                                    double **times_s, size_t *count,
+                                    intomo_error *err);
+
+/* Builds the glTF clip in memory: a Hand node animated in translation
+ * (animation "Reach", LINEAR keys), a Target node with a cup mesh at the
+ * target. INTOMO_GLTF_BINARY fills *gltf with a GLB and leaves *bin empty;
+ * INTOMO_GLTF_TEXT fills *gltf with JSON whose buffer uri is bin_uri and
+ * *bin with that buffer. The caller owns both (intomo_bytes_destroy). */
+intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
+                                        const intomo_fit_endpoints *endpoints,
+                                        const intomo_fit_report *report,
+                                        const intomo_clip_options *options,
+                                        intomo_gltf_format format,
+                                        const char *bin_uri, intomo_bytes *gltf,
+                                        intomo_bytes *bin, intomo_error *err);
+
+/* A group of output files written together, all or nothing. Zero-initialise
+ * (intomo_output_set set = {0};), add files, commit, destroy. */
+#define INTOMO_OUTPUT_SET_MAX 8
+typedef struct intomo_output_set {
+  size_t count;
+  char *paths[INTOMO_OUTPUT_SET_MAX];           /* owned copies */
+  intomo_bytes contents[INTOMO_OUTPUT_SET_MAX]; /* owned */
+} intomo_output_set;
+
+/* Adds a file; the set takes ownership of *contents (which is emptied), also
+ * on failure. */
+intomo_status intomo_output_set_add(intomo_output_set *set, const char *path,
+                                    intomo_bytes *contents, intomo_error *err);
+
+/* Writes every file of the set atomically (intomo_files_write_atomic). */
+intomo_status intomo_output_set_commit(const intomo_output_set *set, intomo_error *err);
+
+/* Frees what the set owns and empties it. NULL is fine. */
+void intomo_output_set_destroy(intomo_output_set *set);
+
+/* Adds the clip for path to set: ".glb" gives a GLB, ".gltf" a JSON file
+ * plus STEM.bin beside it; any other ending is an error. */
+intomo_status intomo_export_gltf_add(intomo_output_set *set, const char *path,
+                                     const intomo_trajectory *trajectory,
+                                     const intomo_fit_endpoints *endpoints,
+                                     const intomo_fit_report *report,
+                                     const intomo_clip_options *options,
+                                     intomo_error *err);
+
+/* Writes the clip to path as intomo_export_gltf_add describes.  ".glb" gives a GLB, ".gltf" a JSON file plus
+ * STEM.bin beside it; any other ending is an error. Written atomically. */
+intomo_status intomo_export_gltf_file(const char *path,
+                                      const intomo_trajectory *trajectory,
+                                      const intomo_fit_endpoints *endpoints,
+                                      const intomo_fit_report *report,
+                                      const intomo_clip_options *options,
+                                      intomo_error *err);
+
+/* The sampled trajectory as CSV, one row per clip key:
+ * time_s,audio_time_s,x,y,z,vx,vy,vz,speed,target_speed */
+intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
+                                       const intomo_contour *contour,
+                                       const intomo_fit_report *report,
+                                       double fps, intomo_bytes *csv,
+                                       intomo_error *err);
+
+/* Writes count files together: each goes to a temporary file beside its
+ * path, and only when all are complete are they renamed into place. On
+ * failure no path is changed and no temporary file is left. */
+intomo_status intomo_files_write_atomic(size_t count, const char *const *paths,
+                                        const intomo_bytes *contents,
+                                        intomo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

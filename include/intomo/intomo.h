@@ -1,0 +1,12 @@
+/* intomo — a voiced intonation in, a reaching motion out. Umbrella header. */
+#ifndef INTOMO_H
+#define INTOMO_H
+
+#include "intomo/status.h"
+#include "intomo/decode.h"
+#include "intomo/contour.h"
+#include "intomo/trajectory.h"
+#include "intomo/fit.h"
+#include "intomo/export.h"
+
+#endif

@@ -1,0 +1,53 @@
+/* intomo — status codes and per-call error messages.
+ *
+ * Every fallible call returns an intomo_status and, when given a non-NULL
+ * intomo_error, writes a one-line message there that names the input and the
+ * reason ("take.wav: not a sound file libsndfile can read"). There is no
+ * global error state.
+ */
+#ifndef INTOMO_STATUS_H
+#define INTOMO_STATUS_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum intomo_status {
+  INTOMO_OK = 0,
+  INTOMO_ERR_INVALID_ARGUMENT, /* an option or parameter is out of range */
+  INTOMO_ERR_IO,               /* a file could not be opened, read or written */
+  INTOMO_ERR_FORMAT,           /* the bytes are not audio the decoder can read */
+  INTOMO_ERR_NO_VOICE,         /* no usable voiced sound in the input */
+  INTOMO_ERR_FIT,              /* the trajectory optimisation failed */
+  INTOMO_ERR_NO_MEMORY,        /* an allocation failed or a size overflowed */
+  INTOMO_ERR_INTERNAL          /* a bug: an unexpected exception or state */
+} intomo_status;
+
+/* Size of the message buffer, including the terminating NUL. */
+#define INTOMO_ERROR_MESSAGE_SIZE 512
+
+typedef struct intomo_error {
+  char message[INTOMO_ERROR_MESSAGE_SIZE]; /* one line, no trailing newline */
+} intomo_error;
+
+/* A static, human-readable name for a status ("invalid argument"). Never NULL. */
+const char *intomo_status_str(intomo_status status);
+
+/* Writes a printf-style message into err (if err is not NULL) and returns
+ * status, so that a failing path can `return intomo_error_set(...)`.
+ * Newlines in the formatted text are replaced by spaces. */
+intomo_status intomo_error_set(intomo_error *err, intomo_status status,
+                               const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* The library version, "MAJOR.MINOR.PATCH". Static string. */
+const char *intomo_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,246 @@
+/* intomo — stage 1: decode audio into mono samples with libsndfile. */
+#include "intomo/decode.h"
+
+#include <errno.h>
+#include <math.h>
+#include <sndfile.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+enum { DECODE_BLOCK_FRAMES = 4096 };
+static const double DECODE_MIN_RATE_HZ = 8000.0;
+static const double DECODE_MAX_RATE_HZ = 192000.0;
+static const int DECODE_MAX_CHANNELS = 1024;
+
+/* A read-only view of bytes for sf_open_virtual. */
+typedef struct memory_stream {
+  const unsigned char *bytes;
+  sf_count_t size;
+  sf_count_t position;
+} memory_stream;
+
+static sf_count_t memory_get_length(void *user) {
+  return ((memory_stream *)user)->size;
+}
+
+static sf_count_t memory_seek(sf_count_t offset, int whence, void *user) {
+  memory_stream *m = user;
+  sf_count_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? m->position : m->size;
+  sf_count_t target = base + offset;
+  if (target < 0) target = 0;
+  if (target > m->size) target = m->size;
+  m->position = target;
+  return m->position;
+}
+
+static sf_count_t memory_read(void *ptr, sf_count_t count, void *user) {
+  memory_stream *m = user;
+  sf_count_t left = m->size - m->position;
+  if (count > left) count = left;
+  if (count <= 0) return 0;
+  memcpy(ptr, m->bytes + m->position, (size_t)count);
+  m->position += count;
+  return count;
+}
+
+static sf_count_t memory_write(const void *ptr, sf_count_t count, void *user) {
+  (void)ptr; (void)count; (void)user;
+  return 0;
+}
+
+static sf_count_t memory_tell(void *user) { return ((memory_stream *)user)->position; }
+
+void intomo_audio_destroy(intomo_audio *audio) {
+  if (!audio) return;
+  free(audio->samples);
+  memset(audio, 0, sizeof *audio);
+}
+
+static const char *display_name(const char *name) {
+  return name && *name ? name : "(audio)";
+}
+
+/* Reads every frame of an open SNDFILE, averaging channels. */
+static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
+                                     const char *name, intomo_audio *out,
+                                     intomo_error *err) {
+  const int channels = info->channels;
+  float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
+  size_t capacity = info->frames > 0 && (uint64_t)info->frames < SIZE_MAX / sizeof(float)
+                        ? (size_t)info->frames
+                        : DECODE_BLOCK_FRAMES;
+  float *samples = malloc(sizeof(float) * capacity);
+  if (!block || !samples) {
+    free(block);
+    free(samples);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory decoding audio",
+                            display_name(name));
+  }
+  size_t count = 0;
+  for (;;) {
+    sf_count_t got = sf_readf_float(file, block, DECODE_BLOCK_FRAMES);
+    if (got <= 0) break;
+    if (count + (size_t)got > capacity) {
+      size_t grown = capacity * 2 > count + (size_t)got ? capacity * 2 : count + (size_t)got;
+      float *bigger = grown < SIZE_MAX / sizeof(float) ? realloc(samples, sizeof(float) * grown)
+                                                       : NULL;
+      if (!bigger) {
+        free(block);
+        free(samples);
+        return intomo_error_set(err, INTOMO_ERR_NO_MEMORY,
+                                "%s: out of memory decoding audio", display_name(name));
+      }
+      samples = bigger;
+      capacity = grown;
+    }
+    for (sf_count_t f = 0; f < got; f++) {
+      double sum = 0.0;
+      for (int c = 0; c < channels; c++) {
+        float v = block[(size_t)f * (size_t)channels + (size_t)c];
+        if (!isfinite(v)) {
+          free(block);
+          free(samples);
+          return intomo_error_set(err, INTOMO_ERR_FORMAT,
+                                  "%s: the audio contains NaN or infinite samples (frame %lld)",
+                                  display_name(name), (long long)(count + (size_t)f));
+        }
+        sum += v;
+      }
+      samples[count + (size_t)f] = (float)(sum / channels);
+    }
+    count += (size_t)got;
+  }
+  free(block);
+  if (sf_error(file) != SF_ERR_NO_ERROR) {
+    free(samples);
+    return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: decoding failed: %s",
+                            display_name(name), sf_strerror(file));
+  }
+  if (count == 0) {
+    free(samples);
+    return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: the audio has no samples",
+                            display_name(name));
+  }
+  out->samples = samples;
+  out->frame_count = count;
+  return INTOMO_OK;
+}
+
+intomo_status intomo_audio_decode_memory(const void *bytes, size_t byte_count,
+                                         const char *name, intomo_audio *out,
+                                         intomo_error *err) {
+  if (!out) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output struct given");
+  memset(out, 0, sizeof *out);
+  if (!bytes && byte_count > 0)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "%s: no bytes given",
+                            display_name(name));
+  if (byte_count == 0)
+    return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: the file is empty", display_name(name));
+  memory_stream stream = {bytes, (sf_count_t)byte_count, 0};
+  SF_VIRTUAL_IO io = {memory_get_length, memory_seek, memory_read, memory_write, memory_tell};
+  SF_INFO info;
+  memset(&info, 0, sizeof info);
+  SNDFILE *file = sf_open_virtual(&io, SFM_READ, &info, &stream);
+  if (!file) {
+    return intomo_error_set(err, INTOMO_ERR_FORMAT,
+                            "%s: not a sound file libsndfile can read (%s)",
+                            display_name(name), sf_strerror(NULL));
+  }
+  intomo_status status = INTOMO_OK;
+  if (info.channels < 1 || info.channels > DECODE_MAX_CHANNELS) {
+    status = intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: unsupported channel count %d",
+                              display_name(name), info.channels);
+  } else if (info.samplerate < DECODE_MIN_RATE_HZ || info.samplerate > DECODE_MAX_RATE_HZ) {
+    status = intomo_error_set(err, INTOMO_ERR_FORMAT,
+                              "%s: sample rate %d Hz is outside 8000 .. 192000 Hz",
+                              display_name(name), info.samplerate);
+  } else {
+    /* Float files are read as they are (no clipping to +-1). */
+    sf_command(file, SFC_SET_NORM_FLOAT, NULL, SF_TRUE);
+    status = read_all_frames(file, &info, name, out, err);
+  }
+  if (status == INTOMO_OK) {
+    out->sample_rate_hz = info.samplerate;
+    out->channel_count_in_file = info.channels;
+    SF_FORMAT_INFO format_info;
+    memset(&format_info, 0, sizeof format_info);
+    format_info.format = info.format & SF_FORMAT_TYPEMASK;
+    if (sf_command(NULL, SFC_GET_FORMAT_INFO, &format_info, sizeof format_info) == 0 &&
+        format_info.extension) {
+      snprintf(out->format_name, sizeof out->format_name, "%s", format_info.extension);
+      for (char *c = out->format_name; *c; c++)
+        if (*c >= 'a' && *c <= 'z') *c = (char)(*c - 'a' + 'A');
+    } else {
+      snprintf(out->format_name, sizeof out->format_name, "0x%x",
+               (unsigned)(info.format & SF_FORMAT_TYPEMASK));
+    }
+  }
+  sf_close(file);
+  if (status != INTOMO_OK) intomo_audio_destroy(out);
+  return status;
+}
+
+/* Reads a whole stream into memory. */
+static intomo_status read_stream(FILE *stream, const char *name, unsigned char **bytes,
+                                 size_t *size, intomo_error *err) {
+  size_t capacity = 1 << 16, used = 0;
+  unsigned char *buffer = malloc(capacity);
+  if (!buffer)
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", name);
+  for (;;) {
+    if (used == capacity) {
+      unsigned char *bigger = capacity < SIZE_MAX / 2 ? realloc(buffer, capacity * 2) : NULL;
+      if (!bigger) {
+        free(buffer);
+        return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", name);
+      }
+      buffer = bigger;
+      capacity *= 2;
+    }
+    size_t got = fread(buffer + used, 1, capacity - used, stream);
+    used += got;
+    if (got == 0) break;
+  }
+  if (ferror(stream)) {
+    int saved = errno;
+    free(buffer);
+    return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot read: %s", name,
+                            saved ? strerror(saved) : "read error");
+  }
+  *bytes = buffer;
+  *size = used;
+  return INTOMO_OK;
+}
+
+intomo_status intomo_audio_decode_file(const char *path, intomo_audio *out,
+                                       intomo_error *err) {
+  if (!out) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output struct given");
+  memset(out, 0, sizeof *out);
+  if (!path || !*path)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no input file given");
+  const int is_stdin = strcmp(path, "-") == 0;
+  const char *name = is_stdin ? "standard input" : path;
+  FILE *stream = stdin;
+  if (!is_stdin) {
+    struct stat st;
+    if (stat(path, &st) != 0)
+      return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    if (S_ISDIR(st.st_mode))
+      return intomo_error_set(err, INTOMO_ERR_IO, "%s: is a directory, not an audio file", path);
+    stream = fopen(path, "rb");
+    if (!stream)
+      return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  }
+  unsigned char *bytes = NULL;
+  size_t size = 0;
+  errno = 0;
+  intomo_status status = read_stream(stream, name, &bytes, &size, err);
+  if (!is_stdin) fclose(stream);
+  if (status != INTOMO_OK) return status;
+  status = intomo_audio_decode_memory(bytes, size, name, out, err);
+  free(bytes);
+  return status;
+}
