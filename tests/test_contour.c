@@ -1,0 +1,184 @@
+/* Tests of the analysis stage on generated voices with a known F0. */
+#include <stdlib.h>
+
+#include "check.h"
+#include "intomo/contour.h"
+
+/* A harmonic voice-like tone: F0 glides geometrically from f_start to f_end
+ * over `voiced_s`, between `pad_s` of silence on each side; harmonics up to
+ * Nyquist with 1/h amplitudes; 20 ms ramps. */
+static void make_tone(intomo_audio *a, double rate, double f_start, double f_end, double voiced_s,
+                      double pad_s) {
+  memset(a, 0, sizeof *a);
+  a->sample_rate_hz = rate;
+  a->channel_count_in_file = 1;
+  a->frame_count = (size_t)((voiced_s + 2 * pad_s) * rate);
+  a->samples = calloc(a->frame_count, sizeof(float));
+  double phase = 0.0;
+  for (size_t i = 0; i < a->frame_count; i++) {
+    double t = (double)i / rate - pad_s;
+    if (t < 0.0 || t > voiced_s) continue;
+    double f0 = f_start * pow(f_end / f_start, t / voiced_s);
+    phase += 2.0 * M_PI * f0 / rate;
+    double v = 0.0;
+    for (int h = 1; h * f0 < rate / 2 && h <= 30; h++) v += sin(h * phase) / h;
+    double ramp = fmin(1.0, fmin(t, voiced_s - t) / 0.02);
+    a->samples[i] = (float)(0.3 * ramp * v);
+  }
+}
+
+static double truth_f0(double time_s, double f_start, double f_end, double voiced_s,
+                       double pad_s) {
+  double t = time_s - pad_s;
+  return f_start * pow(f_end / f_start, t / voiced_s);
+}
+
+/* Tracks a glide; returns the share of frames (well inside the voice) within
+ * 3% of the truth; *worst_ratio gets the largest |log2(f0 / truth)|. */
+static double track_share(double rate, double f_start, double f_end, double *worst_octaves,
+                          intomo_contour *c) {
+  intomo_audio a;
+  make_tone(&a, rate, f_start, f_end, 1.0, 0.2);
+  intomo_error err;
+  intomo_status status = intomo_contour_analyse(&a, NULL, "tone", c, &err);
+  intomo_audio_destroy(&a);
+  CHECK_STATUS(status, INTOMO_OK);
+  if (status != INTOMO_OK) {
+    fprintf(stderr, "%s\n", err.message);
+    return 0.0;
+  }
+  size_t good = 0, total = 0;
+  *worst_octaves = 0.0;
+  for (size_t i = 0; i < c->frame_count; i++) {
+    double t = c->time_s[i];
+    if (t < 0.25 || t > 1.15) continue;
+    total++;
+    double truth = truth_f0(t, f_start, f_end, 1.0, 0.2);
+    if (c->f0_hz[i] > 0.0) {
+      double octaves = fabs(log2(c->f0_hz[i] / truth));
+      *worst_octaves = fmax(*worst_octaves, octaves);
+      if (fabs(c->f0_hz[i] / truth - 1.0) < 0.03) good++;
+    } else {
+      *worst_octaves = fmax(*worst_octaves, 99.0); /* unvoiced inside the voice */
+    }
+  }
+  return total ? (double)good / (double)total : 0.0;
+}
+
+static void test_glides(void) {
+  const double cases[][3] = {
+      {44100.0, 150.0, 300.0}, {16000.0, 220.0, 180.0}, {8000.0, 120.0, 240.0},
+      {22050.0, 70.0, 90.0},   {48000.0, 400.0, 650.0}, {96000.0, 200.0, 260.0},
+  };
+  for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+    intomo_contour c;
+    double worst = 0.0;
+    double share = track_share(cases[k][0], cases[k][1], cases[k][2], &worst, &c);
+    if (share < 0.95 || worst > 0.1)
+      fprintf(stderr, "glide %g Hz %g->%g: share %.3f, worst %.3f octaves\n", cases[k][0],
+              cases[k][1], cases[k][2], share, worst);
+    CHECK(share >= 0.95);
+    CHECK(worst < 0.1); /* an octave error is 1.0 */
+    /* The active region starts and ends with the voice (0.2 s .. 1.2 s). */
+    if (c.frame_count) {
+      CHECK_NEAR(c.time_s[c.active_first], 0.2, 0.04);
+      CHECK_NEAR(c.time_s[c.active_last], 1.2, 0.04);
+      /* P = 12 log2(f0 / floor) >= 0 on voiced frames, 0 outside. */
+      int consistent = 1;
+      for (size_t i = 0; i < c.frame_count; i++) {
+        if (c.feature[i] < 0.0) consistent = 0;
+        if ((i < c.active_first || i > c.active_last) && (c.feature[i] != 0.0 || c.weight[i] != 0.0))
+          consistent = 0;
+        if (c.f0_hz[i] > 0.0 && i >= c.active_first && i <= c.active_last &&
+            fabs(c.feature[i] - fmax(0.0, 12.0 * log2(c.f0_hz[i] / c.floor_hz))) > 1e-9)
+          consistent = 0;
+      }
+      CHECK(consistent);
+      double range_st = fabs(12.0 * log2(cases[k][2] / cases[k][1]));
+      double highest = 0.0;
+      for (size_t i = 0; i < c.frame_count; i++) highest = fmax(highest, c.feature[i]);
+      CHECK_NEAR(highest, range_st, 0.25 * range_st + 0.3);
+    }
+    intomo_contour_destroy(&c);
+  }
+}
+
+static void test_no_voice(void) {
+  intomo_contour c;
+  intomo_error err;
+  intomo_audio a = {0};
+  a.sample_rate_hz = 16000.0;
+  a.channel_count_in_file = 1;
+  a.frame_count = 16000;
+  a.samples = calloc(a.frame_count, sizeof(float));
+  CHECK_STATUS(intomo_contour_analyse(&a, NULL, "silence.wav", &c, &err), INTOMO_ERR_NO_VOICE);
+  CHECK_CONTAINS(err.message, "no voiced sound found in silence.wav");
+  CHECK(c.frame_count == 0 && c.feature == NULL);
+  unsigned state = 12345u;
+  for (size_t i = 0; i < a.frame_count; i++) {
+    state = state * 1664525u + 1013904223u;
+    a.samples[i] = (float)((double)(state >> 8) / 16777216.0 - 0.5);
+  }
+  CHECK_STATUS(intomo_contour_analyse(&a, NULL, "noise.wav", &c, &err), INTOMO_ERR_NO_VOICE);
+  CHECK_CONTAINS(err.message, "no voiced sound found in noise.wav");
+  intomo_audio_destroy(&a);
+  /* Too short to hold 100 ms of voice. */
+  make_tone(&a, 16000.0, 200.0, 260.0, 0.05, 0.0);
+  CHECK_STATUS(intomo_contour_analyse(&a, NULL, "short.wav", &c, &err), INTOMO_ERR_NO_VOICE);
+  CHECK_CONTAINS(err.message, "short.wav");
+  intomo_audio_destroy(&a);
+  /* A steady pitch has no intonation to follow. */
+  make_tone(&a, 16000.0, 200.0, 200.0, 0.8, 0.1);
+  CHECK_STATUS(intomo_contour_analyse(&a, NULL, "flat.wav", &c, &err), INTOMO_ERR_NO_VOICE);
+  CHECK_CONTAINS(err.message, "flat.wav");
+  CHECK_CONTAINS(err.message, "does not rise or fall");
+  /* ... but its loudness can drive the motion if it swells. */
+  for (size_t i = 0; i < a.frame_count; i++)
+    a.samples[i] *= (float)(0.2 + 0.8 * sin(M_PI * (double)i / (double)a.frame_count));
+  intomo_contour_options o = {0};
+  o.feature = INTOMO_FEATURE_LOUDNESS;
+  CHECK_STATUS(intomo_contour_analyse(&a, &o, "swell.wav", &c, &err), INTOMO_OK);
+  if (c.frame_count) {
+    size_t mid = (c.active_first + c.active_last) / 2;
+    CHECK(c.feature[mid] > c.feature[c.active_first + 5] + 3.0);
+    CHECK(c.feature_kind == INTOMO_FEATURE_LOUDNESS);
+  }
+  intomo_contour_destroy(&c);
+  intomo_audio_destroy(&a);
+}
+
+static void test_options_and_from_feature(void) {
+  intomo_contour c;
+  intomo_error err;
+  intomo_audio a;
+  make_tone(&a, 16000.0, 200.0, 260.0, 0.5, 0.1);
+  intomo_contour_options o = {0};
+  o.f0_min_hz = 500.0;
+  o.f0_max_hz = 400.0;
+  CHECK_STATUS(intomo_contour_analyse(&a, &o, "x.wav", &c, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "F0 range");
+  o.f0_min_hz = 0.0;
+  o.f0_max_hz = 0.0;
+  o.hop_s = 0.5;
+  CHECK_STATUS(intomo_contour_analyse(&a, &o, "x.wav", &c, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "hop");
+  intomo_audio_destroy(&a);
+  const double feature[4] = {0.0, 1.0, 2.0, 0.5};
+  CHECK_STATUS(intomo_contour_from_feature(feature, 4, 0.01, &c, &err), INTOMO_OK);
+  CHECK(c.active_first == 0 && c.active_last == 3);
+  CHECK_NEAR(c.time_s[3], 0.03, 1e-15);
+  intomo_contour_destroy(&c);
+  const double negative[3] = {0.0, -1.0, 2.0};
+  CHECK_STATUS(intomo_contour_from_feature(negative, 3, 0.01, &c, &err),
+               INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_STATUS(intomo_contour_from_feature(feature, 1, 0.01, &c, &err),
+               INTOMO_ERR_INVALID_ARGUMENT);
+  intomo_contour_destroy(NULL);
+}
+
+int main(void) {
+  test_glides();
+  test_no_voice();
+  test_options_and_from_feature();
+  return check_summary("contour");
+}
