@@ -1,0 +1,189 @@
+/* Tests of the Ceres fit on contours with known answers. */
+#include <stdlib.h>
+
+#include "check.h"
+#include "intomo/fit.h"
+
+static const double HOP_S = 0.01;
+
+/* Speed of a rest-to-rest minimum-jerk reach of duration T at time t. */
+static double bell_speed(double t, double T) {
+  double u = t / T;
+  return (30 * u * u - 60 * u * u * u + 30 * u * u * u * u) / T;
+}
+
+static void make_contour(const double *feature, size_t n, intomo_contour *c) {
+  CHECK_STATUS(intomo_contour_from_feature(feature, n, HOP_S, c, NULL), INTOMO_OK);
+}
+
+static double distance(const double a[3], const double b[3]) {
+  return sqrt(pow(a[0] - b[0], 2) + pow(a[1] - b[1], 2) + pow(a[2] - b[2], 2));
+}
+
+/* A contour shaped like a minimum-jerk speed profile is recovered, and the
+ * hand ends exactly at the target. */
+static void test_recovers_minimum_jerk(void) {
+  enum { N = 121 };
+  double feature[N];
+  for (int i = 0; i < N; i++) feature[i] = 3.0 * bell_speed(i * HOP_S, (N - 1) * HOP_S);
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_trajectory t;
+  intomo_fit_report r;
+  intomo_error err;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, NULL, &t, &r, &err), INTOMO_OK);
+  CHECK(r.r_squared >= 0.99);
+  CHECK(r.end_point_error_m <= 1e-9);
+  CHECK_NEAR(r.duration_s, 1.2, 1e-12);
+  CHECK(r.segment_count == 1);
+  CHECK_NEAR(r.k_m_per_s * 3.0, distance(e.start_m, e.target_m), 1e-3);
+  CHECK_NEAR(r.path_length_m, distance(e.start_m, e.target_m), 1e-6);
+  intomo_trajectory_sample at;
+  intomo_trajectory_eval(&t, 0.0, &at);
+  CHECK(distance(at.position_m, e.start_m) == 0.0);
+  intomo_trajectory_eval(&t, r.duration_s, &at);
+  CHECK(distance(at.position_m, e.target_m) <= 1e-9);
+  CHECK(fabs(at.velocity_m_per_s[0]) + fabs(at.velocity_m_per_s[1]) +
+            fabs(at.velocity_m_per_s[2]) == 0.0);
+  CHECK_NEAR(r.peak_speed_time_s, 0.6, 0.01);
+  intomo_trajectory_destroy(&t);
+  intomo_contour_destroy(&c);
+}
+
+/* The paper's formulation: a reach cut off before it slows to rest is a
+ * quintic with free end velocity; rest-to-rest cannot follow it. */
+static void test_free_end(void) {
+  enum { N = 101 };
+  double feature[N];
+  for (int i = 0; i < N; i++) feature[i] = bell_speed(0.75 * i * HOP_S, 1.0);
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_fit_options o = {0};
+  intomo_trajectory t;
+  intomo_fit_report rest, free_end;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &rest, NULL), INTOMO_OK);
+  intomo_trajectory_destroy(&t);
+  o.end_condition = INTOMO_END_FREE;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &free_end, NULL), INTOMO_OK);
+  CHECK(free_end.r_squared >= 0.99);
+  CHECK(rest.r_squared < 0.9);
+  CHECK(free_end.end_point_error_m <= 1e-9);
+  intomo_trajectory_sample at;
+  intomo_trajectory_eval(&t, free_end.duration_s, &at);
+  CHECK(sqrt(at.velocity_m_per_s[0] * at.velocity_m_per_s[0] +
+             at.velocity_m_per_s[1] * at.velocity_m_per_s[1] +
+             at.velocity_m_per_s[2] * at.velocity_m_per_s[2]) > 0.05);
+  intomo_trajectory_destroy(&t);
+  intomo_contour_destroy(&c);
+}
+
+/* Two submovements joined at a via-point in the valley between them. */
+static void test_two_segments(void) {
+  enum { N = 161 };
+  double feature[N];
+  for (int i = 0; i < N; i++) {
+    double time = i * HOP_S;
+    feature[i] = time < 0.6 ? bell_speed(time, 0.6) : 1.5 * bell_speed(time - 0.6, 1.0);
+  }
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_trajectory t, again;
+  intomo_fit_report r, r_again;
+  const double via[1] = {0.6};
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, NULL, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.segment_count == 2 && t.knot_count == 3);
+  CHECK(r.r_squared >= 0.99);
+  CHECK(r.end_point_error_m <= 1e-9);
+  CHECK_NEAR(t.knots[1].time_s, 0.6, 0.0);
+  /* Deterministic: the same input gives the same knots, bit for bit. */
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, NULL, &again, &r_again, NULL), INTOMO_OK);
+  CHECK(memcmp(t.knots, again.knots, t.knot_count * sizeof *t.knots) == 0);
+  intomo_trajectory_destroy(&t);
+  intomo_trajectory_destroy(&again);
+  intomo_contour_destroy(&c);
+}
+
+static void test_k_modes(void) {
+  enum { N = 81 };
+  double feature[N];
+  for (int i = 0; i < N; i++) feature[i] = 2.0 * bell_speed(i * HOP_S, 0.8);
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_fit_options o = {0};
+  intomo_trajectory t;
+  intomo_fit_report r;
+  o.k_mode = INTOMO_K_FIXED;
+  o.k_value = 0.2;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK_NEAR(r.k_m_per_s, 0.2, 0.0);
+  intomo_trajectory_destroy(&t);
+  o.k_mode = INTOMO_K_FREE;
+  o.end_condition = INTOMO_END_FREE;
+  o.k_value = 0.0;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK_NEAR(r.k_m_per_s * 2.0, distance(e.start_m, e.target_m), 0.02);
+  CHECK(r.r_squared >= 0.99);
+  intomo_trajectory_destroy(&t);
+  o.k_mode = INTOMO_K_FIXED;
+  o.k_value = -1.0;
+  intomo_error err;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "positive");
+  intomo_contour_destroy(&c);
+}
+
+static void test_invalid(void) {
+  double feature[20];
+  for (int i = 0; i < 20; i++) feature[i] = 1.0 + (i == 10);
+  intomo_contour c;
+  make_contour(feature, 20, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_trajectory t;
+  intomo_fit_report r;
+  intomo_error err;
+  intomo_fit_endpoints same = e;
+  memcpy(same.target_m, same.start_m, sizeof same.start_m);
+  CHECK_STATUS(intomo_fit(&c, &same, NULL, 0, NULL, &t, &r, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "target is the start");
+  CHECK(t.knots == NULL);
+  intomo_fit_endpoints far = e;
+  far.target_m[2] = 1000.0;
+  CHECK_STATUS(intomo_fit(&c, &far, NULL, 0, NULL, &t, &r, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "beyond");
+  intomo_fit_endpoints nan_target = e;
+  nan_target.target_m[0] = NAN;
+  CHECK_STATUS(intomo_fit(&c, &nan_target, NULL, 0, NULL, &t, &r, &err),
+               INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "finite");
+  const double bad_via[2] = {0.1, 0.05};
+  CHECK_STATUS(intomo_fit(&c, &e, bad_via, 2, NULL, &t, &r, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "via-point");
+  intomo_fit_options o = {0};
+  o.duration_s = -1.0;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "duration");
+  intomo_contour_destroy(&c);
+  double zeros[10] = {0};
+  make_contour(zeros, 10, &c);
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, NULL, &t, &r, &err), INTOMO_ERR_FIT);
+  CHECK_CONTAINS(err.message, "zero");
+  intomo_contour_destroy(&c);
+}
+
+int main(void) {
+  test_recovers_minimum_jerk();
+  test_free_end();
+  test_two_segments();
+  test_k_modes();
+  test_invalid();
+  return check_summary("fit");
+}
