@@ -1,0 +1,381 @@
+/* intomo — stage 5: export the motion as a glTF clip and as CSV, atomically. */
+#define _XOPEN_SOURCE 700
+#include "intomo/export.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "gltf_write.h"
+
+static const double DEFAULT_FPS = 60.0;
+static const double MIN_FPS = 1.0;
+static const double MAX_FPS = 1000.0;
+static const double LAST_KEY_MIN_GAP_S = 1e-4;
+static const size_t MAX_KEY_COUNT = 4000000;
+
+void intomo_bytes_destroy(intomo_bytes *bytes) {
+  if (!bytes) return;
+  free(bytes->data);
+  bytes->data = NULL;
+  bytes->size = 0;
+}
+
+intomo_status intomo_clip_key_times(double duration_s, double fps, double **times_s,
+                                    size_t *count, intomo_error *err) {
+  if (!times_s || !count)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output for key times");
+  *times_s = NULL;
+  *count = 0;
+  if (fps == 0.0) fps = DEFAULT_FPS;
+  if (!(fps >= MIN_FPS && fps <= MAX_FPS))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "--fps %g is outside %g .. %g", fps, MIN_FPS, MAX_FPS);
+  if (!(isfinite(duration_s) && duration_s > 0.0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "the motion duration %g s is not positive", duration_s);
+  double frames = floor(duration_s * fps + 1e-9);
+  if (frames + 2.0 > (double)MAX_KEY_COUNT)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%.0f keys (%g s at %g fps) is more than %zu", frames, duration_s,
+                            fps, MAX_KEY_COUNT);
+  size_t n = (size_t)frames + 2; /* 0 .. frames, plus the end */
+  double *t = malloc(n * sizeof(double));
+  if (!t) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for key times");
+  size_t used = 0;
+  for (size_t i = 0; i + 1 < n; i++) {
+    double time = (double)i / fps;
+    if (duration_s - time < LAST_KEY_MIN_GAP_S) break;
+    t[used++] = time;
+  }
+  t[used++] = duration_s;
+  *times_s = t;
+  *count = used;
+  return INTOMO_OK;
+}
+
+static const char *path_basename(const char *path) {
+  const char *slash = strrchr(path, '/');
+  return slash ? slash + 1 : path;
+}
+
+static int has_extension(const char *path, const char *extension) {
+  size_t n = strlen(path), e = strlen(extension);
+  return n > e && strcasecmp(path + n - e, extension) == 0 && path[n - e - 1] != '/';
+}
+
+intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
+                                        const intomo_fit_endpoints *endpoints,
+                                        const intomo_fit_report *report,
+                                        const intomo_clip_options *options,
+                                        intomo_gltf_format format, const char *bin_uri,
+                                        intomo_bytes *gltf, intomo_bytes *bin,
+                                        intomo_error *err) {
+  if (!gltf || !bin)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "glTF: no output buffers given");
+  memset(gltf, 0, sizeof *gltf);
+  memset(bin, 0, sizeof *bin);
+  if (!endpoints || !report)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "glTF: no endpoints or report");
+  intomo_status status = intomo_trajectory_check(trajectory, err);
+  if (status != INTOMO_OK) return status;
+  double *times = NULL;
+  size_t key_count = 0;
+  status = intomo_clip_key_times(intomo_trajectory_duration_s(trajectory),
+                                 options ? options->fps : 0.0, &times, &key_count, err);
+  if (status != INTOMO_OK) return status;
+  const size_t via_count = trajectory->knot_count - 2;
+  double *positions = malloc(3 * key_count * sizeof(double));
+  double *via_times = malloc((via_count + 1) * sizeof(double));
+  double *via_positions = malloc(3 * (via_count + 1) * sizeof(double));
+  if (!positions || !via_times || !via_positions) {
+    status = intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
+  } else {
+    for (size_t i = 0; i < key_count; i++) {
+      intomo_trajectory_sample at;
+      intomo_trajectory_eval(trajectory, times[i], &at);
+      memcpy(positions + 3 * i, at.position_m, sizeof at.position_m);
+    }
+    for (size_t i = 0; i < via_count; i++) {
+      via_times[i] = trajectory->knots[i + 1].time_s;
+      memcpy(via_positions + 3 * i, trajectory->knots[i + 1].position_m, 3 * sizeof(double));
+    }
+    intomo_gltf_scene scene = {
+        .key_count = key_count,
+        .key_time_s = times,
+        .hand_position_m = positions,
+        .via_count = via_count,
+        .via_time_s = via_times,
+        .via_position_m = via_positions,
+        .intomo_version = intomo_version(),
+        .input_name = options ? options->input_name : NULL,
+        .duration_s = report->duration_s,
+        .r_squared = report->r_squared,
+        .k_m_per_s = report->k_m_per_s,
+        .peak_speed_m_per_s = report->peak_speed_m_per_s,
+        .end_point_error_m = report->end_point_error_m,
+    };
+    memcpy(scene.start_m, endpoints->start_m, sizeof scene.start_m);
+    memcpy(scene.target_m, endpoints->target_m, sizeof scene.target_m);
+    status = intomo_gltf_write_memory(&scene, format, bin_uri, gltf, bin, err);
+  }
+  free(times);
+  free(positions);
+  free(via_times);
+  free(via_positions);
+  return status;
+}
+
+void intomo_output_set_destroy(intomo_output_set *set) {
+  if (!set) return;
+  for (size_t i = 0; i < set->count; i++) {
+    free(set->paths[i]);
+    intomo_bytes_destroy(&set->contents[i]);
+  }
+  memset(set, 0, sizeof *set);
+}
+
+intomo_status intomo_output_set_add(intomo_output_set *set, const char *path,
+                                    intomo_bytes *contents, intomo_error *err) {
+  intomo_bytes taken = {0};
+  if (contents) {
+    taken = *contents;
+    contents->data = NULL;
+    contents->size = 0;
+  }
+  if (!set || !path || !*path) {
+    intomo_bytes_destroy(&taken);
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "an output has no name");
+  }
+  for (size_t i = 0; i < set->count; i++) {
+    if (strcmp(set->paths[i], path) == 0) {
+      intomo_bytes_destroy(&taken);
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "%s: named for two outputs", path);
+    }
+  }
+  char *copy = set->count < INTOMO_OUTPUT_SET_MAX ? strdup(path) : NULL;
+  if (!copy) {
+    intomo_bytes_destroy(&taken);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: too many outputs", path);
+  }
+  set->paths[set->count] = copy;
+  set->contents[set->count] = taken;
+  set->count++;
+  return INTOMO_OK;
+}
+
+intomo_status intomo_output_set_commit(const intomo_output_set *set, intomo_error *err) {
+  if (!set) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no outputs given");
+  return intomo_files_write_atomic(set->count, (const char *const *)set->paths, set->contents,
+                                   err);
+}
+
+intomo_status intomo_export_gltf_add(intomo_output_set *set, const char *path,
+                                     const intomo_trajectory *trajectory,
+                                     const intomo_fit_endpoints *endpoints,
+                                     const intomo_fit_report *report,
+                                     const intomo_clip_options *options, intomo_error *err) {
+  if (!set || !path || !*path)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no clip path given");
+  intomo_gltf_format format;
+  if (has_extension(path, ".glb")) format = INTOMO_GLTF_BINARY;
+  else if (has_extension(path, ".gltf")) format = INTOMO_GLTF_TEXT;
+  else
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%s: the clip's name must end in .glb or .gltf", path);
+  char *bin_path = NULL;
+  if (format == INTOMO_GLTF_TEXT) {
+    size_t stem = strlen(path) - strlen(".gltf");
+    bin_path = malloc(stem + sizeof ".bin");
+    if (!bin_path) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", path);
+    memcpy(bin_path, path, stem);
+    memcpy(bin_path + stem, ".bin", sizeof ".bin");
+  }
+  intomo_bytes gltf, bin;
+  intomo_status status =
+      intomo_export_gltf_memory(trajectory, endpoints, report, options, format,
+                                bin_path ? path_basename(bin_path) : NULL, &gltf, &bin, err);
+  if (status == INTOMO_OK) status = intomo_output_set_add(set, path, &gltf, err);
+  if (status == INTOMO_OK && bin_path) status = intomo_output_set_add(set, bin_path, &bin, err);
+  intomo_bytes_destroy(&gltf);
+  intomo_bytes_destroy(&bin);
+  free(bin_path);
+  return status;
+}
+
+intomo_status intomo_export_gltf_file(const char *path, const intomo_trajectory *trajectory,
+                                      const intomo_fit_endpoints *endpoints,
+                                      const intomo_fit_report *report,
+                                      const intomo_clip_options *options, intomo_error *err) {
+  intomo_output_set set = {0};
+  intomo_status status =
+      intomo_export_gltf_add(&set, path, trajectory, endpoints, report, options, err);
+  if (status == INTOMO_OK) status = intomo_output_set_commit(&set, err);
+  intomo_output_set_destroy(&set);
+  return status;
+}
+
+/* A growing text buffer for CSV. */
+typedef struct text_buffer {
+  char *data;
+  size_t size, capacity;
+  int failed;
+} text_buffer;
+
+static void text_append(text_buffer *b, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void text_append(text_buffer *b, const char *format, ...) {
+  if (b->failed) return;
+  for (;;) {
+    va_list args;
+    va_start(args, format);
+    int n = vsnprintf(b->data ? b->data + b->size : NULL, b->data ? b->capacity - b->size : 0,
+                      format, args);
+    va_end(args);
+    if (n < 0) {
+      b->failed = 1;
+      return;
+    }
+    if (b->data && b->size + (size_t)n < b->capacity) {
+      b->size += (size_t)n;
+      return;
+    }
+    size_t wanted = b->capacity * 2 + (size_t)n + 256;
+    char *bigger = realloc(b->data, wanted);
+    if (!bigger) {
+      b->failed = 1;
+      return;
+    }
+    b->data = bigger;
+    b->capacity = wanted;
+  }
+}
+
+intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
+                                       const intomo_contour *contour,
+                                       const intomo_fit_report *report, double fps,
+                                       intomo_bytes *csv, intomo_error *err) {
+  if (!csv) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "CSV: no output given");
+  memset(csv, 0, sizeof *csv);
+  if (!contour || !report)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "CSV: no contour or report");
+  intomo_status status = intomo_trajectory_check(trajectory, err);
+  if (status != INTOMO_OK) return status;
+  double *times = NULL;
+  size_t key_count = 0;
+  status = intomo_clip_key_times(intomo_trajectory_duration_s(trajectory), fps, &times,
+                                 &key_count, err);
+  if (status != INTOMO_OK) return status;
+  text_buffer b = {0};
+  text_append(&b, "time_s,audio_time_s,x,y,z,vx,vy,vz,speed,target_speed\n");
+  for (size_t i = 0; i < key_count; i++) {
+    intomo_trajectory_sample at;
+    intomo_trajectory_eval(trajectory, times[i], &at);
+    const double *p = at.position_m, *v = at.velocity_m_per_s;
+    double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    text_append(&b, "%.6f,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", times[i],
+                report->active_start_s + times[i] * report->audio_per_motion_s, p[0], p[1], p[2],
+                v[0], v[1], v[2], speed, intomo_fit_target_speed(contour, report, times[i]));
+  }
+  free(times);
+  if (b.failed) {
+    free(b.data);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "CSV: out of memory");
+  }
+  csv->data = (unsigned char *)b.data;
+  csv->size = b.size;
+  return INTOMO_OK;
+}
+
+/* --- atomic writes ------------------------------------------------------- */
+
+/* Writes all of bytes into a new temporary file beside path; returns its
+ * malloc'd name, or NULL with err set. */
+static char *write_temporary(const char *path, const intomo_bytes *bytes, intomo_error *err) {
+  const char *base = path_basename(path);
+  size_t dir_length = (size_t)(base - path);
+  size_t length = dir_length + strlen(base) + sizeof ".intomo-XXXXXX" + 1;
+  char *temporary = malloc(length);
+  if (!temporary) {
+    intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", path);
+    return NULL;
+  }
+  snprintf(temporary, length, "%.*s.%s.intomo-XXXXXX", (int)dir_length, path, base);
+  int fd = mkstemp(temporary);
+  if (fd < 0) {
+    intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot write: %s", path, strerror(errno));
+    free(temporary);
+    return NULL;
+  }
+  struct stat existing;
+  mode_t mode = stat(path, &existing) == 0 ? (existing.st_mode & 07777) : 0644;
+  int ok = fchmod(fd, mode) == 0;
+  size_t done = 0;
+  while (ok && done < bytes->size) {
+    ssize_t n = write(fd, bytes->data + done, bytes->size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) ok = 0;
+    else done += (size_t)n;
+  }
+  int saved = errno;
+  if (close(fd) != 0 && ok) {
+    saved = errno;
+    ok = 0;
+  }
+  if (!ok) {
+    intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot write: %s", path,
+                     saved ? strerror(saved) : "short write");
+    unlink(temporary);
+    free(temporary);
+    return NULL;
+  }
+  return temporary;
+}
+
+intomo_status intomo_files_write_atomic(size_t count, const char *const *paths,
+                                        const intomo_bytes *contents, intomo_error *err) {
+  if (count == 0) return INTOMO_OK;
+  if (!paths || !contents || count > INTOMO_OUTPUT_SET_MAX)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no files to write");
+  char *temporaries[INTOMO_OUTPUT_SET_MAX] = {0};
+  intomo_status status = INTOMO_OK;
+  for (size_t i = 0; i < count && status == INTOMO_OK; i++) {
+    if (!paths[i] || !*paths[i] || (!contents[i].data && contents[i].size)) {
+      status = intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "an output has no name or data");
+      break;
+    }
+    struct stat st;
+    if (stat(paths[i], &st) == 0 && S_ISDIR(st.st_mode)) {
+      status = intomo_error_set(err, INTOMO_ERR_IO, "%s: is a directory", paths[i]);
+      break;
+    }
+    temporaries[i] = write_temporary(paths[i], &contents[i], err);
+    if (!temporaries[i]) status = INTOMO_ERR_IO;
+  }
+  for (size_t i = 0; i < count && status == INTOMO_OK; i++) {
+    if (rename(temporaries[i], paths[i]) != 0) {
+      status = intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot write: %s", paths[i],
+                                strerror(errno));
+    } else {
+      free(temporaries[i]);
+      temporaries[i] = NULL;
+    }
+  }
+  for (size_t i = 0; i < count; i++) {
+    if (temporaries[i]) unlink(temporaries[i]);
+    free(temporaries[i]);
+  }
+  return status;
+}
