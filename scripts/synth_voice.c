@@ -1,0 +1,623 @@
+/* synth-voice — a voice-like test signal with a known F0 track.
+ *
+ * A band-limited glottal-like source (a sum of harmonics up to just below
+ * Nyquist, amplitude 1/h^tilt, phase accumulated from the F0 track, no
+ * jitter or shimmer) is shaped by a cascade of two-pole formant resonators
+ * for one vowel, multiplied by an envelope with raised-cosine onset and
+ * offset ramps, padded with silence and optionally mixed with white Gaussian
+ * noise at a given SNR. The F0 track is a baseline that glides
+ * exponentially (linearly in semitones) from --base-hz to --end-hz, plus
+ * accents given in semitones. The same arguments give the same bytes.
+ *
+ * Used for the samples in samples/, the unit and end-to-end tests and the
+ * benchmarks: --f0-out writes the true F0 at 10 ms steps.
+ */
+#define _POSIX_C_SOURCE 200809L
+
+#include <errno.h>
+#include <math.h>
+#include <sndfile.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PROGRAM "synth-voice"
+#define MAX_ACCENTS 64
+#define MAX_FORMANTS 5
+
+static const double PI = 3.14159265358979323846;
+static const double TRUTH_STEP_S = 0.01;
+
+typedef enum accent_shape { SHAPE_GAUSS, SHAPE_COSINE } accent_shape;
+
+typedef struct accent {
+  double time_s;      /* centre, seconds from the voiced onset */
+  double height_st;   /* semitones added at the centre (may be negative) */
+  double width_s;     /* full width at half height */
+} accent;
+
+typedef struct vowel {
+  char name;
+  int count;
+  double freq_hz[MAX_FORMANTS];
+  double bandwidth_hz[MAX_FORMANTS];
+} vowel;
+
+/* Formants of an adult voice (Peterson & Barney style averages). */
+static const vowel VOWELS[] = {
+    {'a', 5, {730, 1090, 2440, 3400, 4500}, {90, 110, 160, 250, 300}},
+    {'u', 5, {300, 870, 2240, 3300, 4500}, {70, 100, 140, 250, 300}},
+    {'i', 5, {270, 2290, 3010, 3500, 4500}, {60, 100, 150, 250, 300}},
+    {'o', 5, {570, 840, 2410, 3300, 4500}, {80, 100, 150, 250, 300}},
+};
+
+typedef struct options {
+  const char *out_path;
+  const char *f0_out_path;
+  const char *format_name;   /* NULL: from the output extension */
+  const char *sample_format; /* pcm16 (default), pcm24, float */
+  double rate_hz;
+  double duration_s;
+  double pad_before_s;
+  double pad_after_s;
+  double base_hz;
+  double end_hz; /* < 0: same as base_hz */
+  double ramp_s;
+  double tilt;
+  double peak;
+  double noise_snr_db;
+  int has_noise;
+  uint64_t seed;
+  char vowel;
+  accent_shape shape;
+  accent accents[MAX_ACCENTS];
+  int accent_count;
+} options;
+
+static void usage(FILE *stream) {
+  fputs(
+      "usage: " PROGRAM " -o OUT.wav|OUT.flac [options]\n"
+      "\n"
+      "Synthesises a hummed vowel whose F0 track is known exactly.\n"
+      "\n"
+      "  -o, --out PATH         output file (required); format from the extension:\n"
+      "                         .wav (16-bit PCM), .flac, .aiff/.aif, .au, .ogg (Vorbis);\n"
+      "                         '-' writes to standard output (needs --format)\n"
+      "  --format NAME          wav|flac|aiff|au|ogg, overrides the extension\n"
+      "  --sample-format NAME   pcm16 (default), pcm24 or float (wav/aiff/au only)\n"
+      "  --rate HZ              sample rate (default 22050)\n"
+      "  --duration S           voiced duration in seconds (default 1.0)\n"
+      "  --pad S                silence before and after the voice (default 0)\n"
+      "  --pad-before S, --pad-after S   the same, one side only\n"
+      "  --base-hz HZ           F0 baseline at the voiced onset (default 200)\n"
+      "  --end-hz HZ            F0 baseline at the voiced offset (default: --base-hz);\n"
+      "                         the baseline glides linearly in semitones\n"
+      "  --accent T:H:W         add an accent of H semitones centred T seconds after\n"
+      "                         the voiced onset, W seconds full width at half height;\n"
+      "                         repeatable, H may be negative\n"
+      "  --accent-shape NAME    gauss (default) or cosine (raised cosine, support 2W)\n"
+      "  --vowel V              a, u (default), i or o\n"
+      "  --tilt X               source spectral tilt, harmonic h has amplitude 1/h^X\n"
+      "                         (default 1.2)\n"
+      "  --ramp S               onset and offset raised-cosine ramps (default 0.03)\n"
+      "  --peak X               peak amplitude of the voice, 0 < X <= 1 (default 0.5)\n"
+      "  --noise-snr-db X       add white Gaussian noise (whole file) at X dB below\n"
+      "                         the mean power of the voiced part\n"
+      "  --seed N               noise seed (default 1)\n"
+      "  --f0-out PATH          write the true F0 as CSV: time_s,f0_hz every 10 ms\n"
+      "                         from 0 (file time), 0 where there is no voice\n"
+      "  -h, --help             show this help\n",
+      stream);
+}
+
+static void fail(const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 1, 2), noreturn))
+#endif
+    ;
+
+static void fail(const char *format, ...) {
+  va_list args;
+  va_start(args, format);
+  fputs(PROGRAM ": ", stderr);
+  vfprintf(stderr, format, args);
+  fputc('\n', stderr);
+  va_end(args);
+  exit(1);
+}
+
+static double parse_number(const char *option, const char *text) {
+  char *end = NULL;
+  errno = 0;
+  double value = strtod(text, &end);
+  if (end == text || *end != '\0' || errno == ERANGE || !isfinite(value))
+    fail("%s: not a number: '%s'", option, text);
+  return value;
+}
+
+static void parse_accent(const char *text, accent *a) {
+  char buffer[256];
+  if (strlen(text) >= sizeof buffer) fail("--accent: too long: '%s'", text);
+  strcpy(buffer, text);
+  char *fields[3];
+  int count = 0;
+  char *cursor = buffer;
+  for (;;) {
+    char *colon = strchr(cursor, ':');
+    if (count == 3) fail("--accent: expected TIME_S:HEIGHT_ST:WIDTH_S, got '%s'", text);
+    fields[count++] = cursor;
+    if (!colon) break;
+    *colon = '\0';
+    cursor = colon + 1;
+  }
+  if (count != 3) fail("--accent: expected TIME_S:HEIGHT_ST:WIDTH_S, got '%s'", text);
+  a->time_s = parse_number("--accent time", fields[0]);
+  a->height_st = parse_number("--accent height", fields[1]);
+  a->width_s = parse_number("--accent width", fields[2]);
+  if (!(a->width_s > 0.0)) fail("--accent: width must be > 0 in '%s'", text);
+  if (fabs(a->height_st) > 48.0) fail("--accent: height beyond 48 semitones in '%s'", text);
+}
+
+static const vowel *find_vowel(char name) {
+  for (size_t i = 0; i < sizeof VOWELS / sizeof VOWELS[0]; i++)
+    if (VOWELS[i].name == name) return &VOWELS[i];
+  return NULL;
+}
+
+static void parse_options(int argc, char **argv, options *o) {
+  memset(o, 0, sizeof *o);
+  o->rate_hz = 22050.0;
+  o->duration_s = 1.0;
+  o->base_hz = 200.0;
+  o->end_hz = -1.0;
+  o->ramp_s = 0.03;
+  o->tilt = 1.2;
+  o->peak = 0.5;
+  o->seed = 1;
+  o->vowel = 'u';
+  o->shape = SHAPE_GAUSS;
+  o->sample_format = "pcm16";
+  for (int i = 1; i < argc; i++) {
+    const char *arg = argv[i];
+    if (!strcmp(arg, "-h") || !strcmp(arg, "--help")) {
+      usage(stdout);
+      exit(0);
+    }
+    /* Every other option takes a value, as "--name VALUE" or "--name=VALUE". */
+    char name[64];
+    const char *value = NULL;
+    const char *equals = strncmp(arg, "--", 2) == 0 ? strchr(arg, '=') : NULL;
+    if (equals) {
+      size_t length = (size_t)(equals - arg);
+      if (length >= sizeof name) fail("unknown option '%s'", arg);
+      memcpy(name, arg, length);
+      name[length] = '\0';
+      value = equals + 1;
+    } else {
+      if (strlen(arg) >= sizeof name) fail("unknown option '%s'", arg);
+      strcpy(name, arg);
+    }
+    static const char *const known[] = {
+        "-o", "--out", "--format", "--sample-format", "--rate", "--duration", "--pad",
+        "--pad-before", "--pad-after", "--base-hz", "--end-hz", "--accent",
+        "--accent-shape", "--vowel", "--tilt", "--ramp", "--peak", "--noise-snr-db",
+        "--seed", "--f0-out"};
+    int is_known = 0;
+    for (size_t k = 0; k < sizeof known / sizeof known[0]; k++)
+      if (!strcmp(name, known[k])) is_known = 1;
+    if (!is_known) {
+      if (arg[0] == '-' && arg[1] != '\0') fail("unknown option '%s' (see --help)", arg);
+      fail("unexpected argument '%s' (see --help)", arg);
+    }
+    if (!value) {
+      if (i + 1 >= argc) fail("%s needs a value", name);
+      value = argv[++i];
+    }
+    if (!strcmp(name, "-o") || !strcmp(name, "--out")) {
+      o->out_path = value;
+    } else if (!strcmp(name, "--format")) {
+      o->format_name = value;
+    } else if (!strcmp(name, "--sample-format")) {
+      o->sample_format = value;
+    } else if (!strcmp(name, "--rate")) {
+      o->rate_hz = parse_number(name, value);
+    } else if (!strcmp(name, "--duration")) {
+      o->duration_s = parse_number(name, value);
+    } else if (!strcmp(name, "--pad")) {
+      o->pad_before_s = o->pad_after_s = parse_number(name, value);
+    } else if (!strcmp(name, "--pad-before")) {
+      o->pad_before_s = parse_number(name, value);
+    } else if (!strcmp(name, "--pad-after")) {
+      o->pad_after_s = parse_number(name, value);
+    } else if (!strcmp(name, "--base-hz")) {
+      o->base_hz = parse_number(name, value);
+    } else if (!strcmp(name, "--end-hz")) {
+      o->end_hz = parse_number(name, value);
+      if (!(o->end_hz > 0.0)) fail("--end-hz must be > 0");
+    } else if (!strcmp(name, "--accent")) {
+      if (o->accent_count == MAX_ACCENTS) fail("at most %d accents", MAX_ACCENTS);
+      parse_accent(value, &o->accents[o->accent_count++]);
+    } else if (!strcmp(name, "--accent-shape")) {
+      if (!strcmp(value, "gauss") || !strcmp(value, "gaussian"))
+        o->shape = SHAPE_GAUSS;
+      else if (!strcmp(value, "cosine"))
+        o->shape = SHAPE_COSINE;
+      else
+        fail("--accent-shape: expected gauss or cosine, got '%s'", value);
+    } else if (!strcmp(name, "--vowel")) {
+      if (strlen(value) != 1 || !find_vowel(value[0]))
+        fail("--vowel: expected a, u, i or o, got '%s'", value);
+      o->vowel = value[0];
+    } else if (!strcmp(name, "--tilt")) {
+      o->tilt = parse_number(name, value);
+    } else if (!strcmp(name, "--ramp")) {
+      o->ramp_s = parse_number(name, value);
+    } else if (!strcmp(name, "--peak")) {
+      o->peak = parse_number(name, value);
+    } else if (!strcmp(name, "--noise-snr-db")) {
+      o->noise_snr_db = parse_number(name, value);
+      o->has_noise = 1;
+    } else if (!strcmp(name, "--seed")) {
+      char *end = NULL;
+      errno = 0;
+      unsigned long long seed = strtoull(value, &end, 10);
+      if (end == value || *end != '\0' || errno == ERANGE || value[0] == '-')
+        fail("--seed: not a non-negative integer: '%s'", value);
+      o->seed = (uint64_t)seed;
+    } else if (!strcmp(name, "--f0-out")) {
+      o->f0_out_path = value;
+    }
+  }
+  if (!o->out_path) fail("no output file given (-o OUT.wav; see --help)");
+  if (o->end_hz < 0.0) o->end_hz = o->base_hz;
+  if (!(o->rate_hz >= 1000.0 && o->rate_hz <= 768000.0) || o->rate_hz != floor(o->rate_hz))
+    fail("--rate must be a whole number of Hz in 1000 .. 768000");
+  if (!(o->duration_s > 0.0 && o->duration_s <= 3600.0))
+    fail("--duration must be in (0, 3600] seconds");
+  if (!(o->pad_before_s >= 0.0 && o->pad_before_s <= 3600.0) ||
+      !(o->pad_after_s >= 0.0 && o->pad_after_s <= 3600.0))
+    fail("--pad must be in [0, 3600] seconds");
+  if (!(o->base_hz > 0.0)) fail("--base-hz must be > 0");
+  if (!(o->ramp_s >= 0.0)) fail("--ramp must be >= 0");
+  if (!(o->tilt >= 0.0 && o->tilt <= 4.0)) fail("--tilt must be in [0, 4]");
+  if (!(o->peak > 0.0 && o->peak <= 1.0)) fail("--peak must be in (0, 1]");
+  if (o->has_noise && !(o->noise_snr_db >= -40.0 && o->noise_snr_db <= 200.0))
+    fail("--noise-snr-db must be in [-40, 200]");
+}
+
+/* ---- F0 track ----------------------------------------------------------- */
+
+static double accent_value(const options *o, const accent *a, double t) {
+  double d = t - a->time_s;
+  if (o->shape == SHAPE_GAUSS) {
+    double sigma = a->width_s / (2.0 * sqrt(2.0 * log(2.0)));
+    return a->height_st * exp(-0.5 * d * d / (sigma * sigma));
+  }
+  if (fabs(d) >= a->width_s) return 0.0;
+  return a->height_st * 0.5 * (1.0 + cos(PI * d / a->width_s));
+}
+
+/* F0 in Hz at t seconds after the voiced onset (0 <= t <= duration). */
+static double f0_at(const options *o, double t) {
+  double fraction = t / o->duration_s;
+  double st = fraction * 12.0 * log2(o->end_hz / o->base_hz);
+  for (int i = 0; i < o->accent_count; i++) st += accent_value(o, &o->accents[i], t);
+  return o->base_hz * pow(2.0, st / 12.0);
+}
+
+/* ---- signal ------------------------------------------------------------- */
+
+/* splitmix64: a small, fixed, portable generator. */
+static uint64_t next_random(uint64_t *state) {
+  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+static double uniform_open(uint64_t *state) {
+  return ((double)(next_random(state) >> 11) + 0.5) / 9007199254740992.0;
+}
+
+/* Standard normal by Box-Muller (one value per call; deterministic). */
+static double gaussian(uint64_t *state) {
+  double u1 = uniform_open(state), u2 = uniform_open(state);
+  return sqrt(-2.0 * log(u1)) * cos(2.0 * PI * u2);
+}
+
+static double envelope_at(const options *o, double t) {
+  double ramp = o->ramp_s;
+  if (ramp > 0.5 * o->duration_s) ramp = 0.5 * o->duration_s;
+  if (ramp <= 0.0) return 1.0;
+  if (t < ramp) return 0.5 * (1.0 - cos(PI * t / ramp));
+  if (t > o->duration_s - ramp) return 0.5 * (1.0 - cos(PI * (o->duration_s - t) / ramp));
+  return 1.0;
+}
+
+/* Sum over harmonics of the source with phase phi (radians) and fundamental
+ * f0_hz: sum_h g(h f0) h^-tilt sin(h phi), where g tapers the harmonics
+ * smoothly to zero between 0.85 and 0.95 of Nyquist (no aliasing, no clicks
+ * when a harmonic enters or leaves). sin(h phi) by the Chebyshev recurrence. */
+static double source_sample(double phi, double f0_hz, double nyquist_hz, double tilt,
+                            const double *harmonic_gain, int harmonic_gain_count) {
+  const double taper_start = 0.85 * nyquist_hz, taper_end = 0.95 * nyquist_hz;
+  const double two_cos = 2.0 * cos(phi);
+  double s_prev = 0.0, s = sin(phi), sum = 0.0;
+  for (int h = 1;; h++) {
+    double f = h * f0_hz;
+    if (f >= taper_end) break;
+    double gain = h <= harmonic_gain_count ? harmonic_gain[h - 1] : pow(h, -tilt);
+    if (f > taper_start) {
+      double x = (f - taper_start) / (taper_end - taper_start);
+      gain *= 0.5 * (1.0 + cos(PI * x));
+    }
+    sum += gain * s;
+    double s_next = two_cos * s - s_prev;
+    s_prev = s;
+    s = s_next;
+  }
+  return sum;
+}
+
+/* Two-pole resonator with unity gain at 0 Hz (Klatt 1980). */
+typedef struct resonator {
+  double a, b, c, y1, y2;
+} resonator;
+
+static void resonator_init(resonator *r, double freq_hz, double bandwidth_hz, double rate_hz) {
+  double t = 1.0 / rate_hz;
+  r->c = -exp(-2.0 * PI * bandwidth_hz * t);
+  r->b = 2.0 * exp(-PI * bandwidth_hz * t) * cos(2.0 * PI * freq_hz * t);
+  r->a = 1.0 - r->b - r->c;
+  r->y1 = r->y2 = 0.0;
+}
+
+static double resonator_step(resonator *r, double x) {
+  double y = r->a * x + r->b * r->y1 + r->c * r->y2;
+  r->y2 = r->y1;
+  r->y1 = y;
+  return y;
+}
+
+/* Fills out[0 .. voiced_count) with the enveloped, filtered voice, peak 1. */
+static void synthesise_voice(const options *o, float *out, size_t voiced_count) {
+  const double rate = o->rate_hz, nyquist = 0.5 * rate;
+  const vowel *v = find_vowel(o->vowel);
+  resonator formants[MAX_FORMANTS];
+  int formant_count = 0;
+  for (int i = 0; i < v->count; i++) {
+    if (v->freq_hz[i] + v->bandwidth_hz[i] >= 0.9 * nyquist) continue;
+    resonator_init(&formants[formant_count++], v->freq_hz[i], v->bandwidth_hz[i], rate);
+  }
+  enum { GAIN_TABLE = 4096 };
+  static double harmonic_gain[GAIN_TABLE];
+  for (int h = 1; h <= GAIN_TABLE; h++) harmonic_gain[h - 1] = pow(h, -o->tilt);
+
+  double phase = 0.0; /* in cycles, kept in [0, 1) */
+  double peak = 0.0;
+  for (size_t n = 0; n < voiced_count; n++) {
+    double t = (double)n / rate;
+    double f0 = f0_at(o, t);
+    double x = source_sample(2.0 * PI * phase, f0, nyquist, o->tilt, harmonic_gain, GAIN_TABLE);
+    for (int i = 0; i < formant_count; i++) x = resonator_step(&formants[i], x);
+    x *= envelope_at(o, t);
+    out[n] = (float)x;
+    if (fabs(x) > peak) peak = fabs(x);
+    /* Advance with the F0 at the sample midpoint: the phase is the integral. */
+    phase += f0_at(o, t + 0.5 / rate) / rate;
+    phase -= floor(phase);
+  }
+  if (peak > 0.0)
+    for (size_t n = 0; n < voiced_count; n++) out[n] = (float)(out[n] / peak);
+}
+
+/* ---- output ------------------------------------------------------------- */
+
+typedef struct memory_file {
+  unsigned char *bytes;
+  sf_count_t size, capacity, position;
+} memory_file;
+
+static sf_count_t mem_length(void *user) { return ((memory_file *)user)->size; }
+
+static sf_count_t mem_seek(sf_count_t offset, int whence, void *user) {
+  memory_file *m = user;
+  sf_count_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? m->position : m->size;
+  if (base + offset < 0) return -1;
+  m->position = base + offset;
+  return m->position;
+}
+
+static sf_count_t mem_read(void *ptr, sf_count_t count, void *user) {
+  memory_file *m = user;
+  sf_count_t left = m->size - m->position;
+  if (count > left) count = left;
+  if (count <= 0) return 0;
+  memcpy(ptr, m->bytes + m->position, (size_t)count);
+  m->position += count;
+  return count;
+}
+
+static sf_count_t mem_write(const void *ptr, sf_count_t count, void *user) {
+  memory_file *m = user;
+  sf_count_t end = m->position + count;
+  if (end > m->capacity) {
+    sf_count_t capacity = m->capacity ? m->capacity : 65536;
+    while (capacity < end) capacity *= 2;
+    unsigned char *bigger = realloc(m->bytes, (size_t)capacity);
+    if (!bigger) return 0;
+    m->bytes = bigger;
+    m->capacity = capacity;
+  }
+  if (m->position > m->size) memset(m->bytes + m->size, 0, (size_t)(m->position - m->size));
+  memcpy(m->bytes + m->position, ptr, (size_t)count);
+  m->position = end;
+  if (end > m->size) m->size = end;
+  return count;
+}
+
+static sf_count_t mem_tell(void *user) { return ((memory_file *)user)->position; }
+
+static const char *extension_of(const char *path) {
+  const char *slash = strrchr(path, '/');
+  const char *dot = strrchr(path, '.');
+  if (!dot || (slash && dot < slash)) return "";
+  return dot + 1;
+}
+
+static int equals_ignoring_case(const char *a, const char *b) {
+  for (; *a && *b; a++, b++) {
+    char x = *a >= 'A' && *a <= 'Z' ? (char)(*a - 'A' + 'a') : *a;
+    char y = *b >= 'A' && *b <= 'Z' ? (char)(*b - 'A' + 'a') : *b;
+    if (x != y) return 0;
+  }
+  return *a == *b;
+}
+
+static int choose_format(const options *o) {
+  const char *name = o->format_name ? o->format_name : extension_of(o->out_path);
+  int major;
+  if (equals_ignoring_case(name, "wav"))
+    major = SF_FORMAT_WAV;
+  else if (equals_ignoring_case(name, "flac"))
+    major = SF_FORMAT_FLAC;
+  else if (equals_ignoring_case(name, "aiff") || equals_ignoring_case(name, "aif"))
+    major = SF_FORMAT_AIFF;
+  else if (equals_ignoring_case(name, "au"))
+    major = SF_FORMAT_AU;
+  else if (equals_ignoring_case(name, "ogg") || equals_ignoring_case(name, "oga"))
+    major = SF_FORMAT_OGG;
+  else if (o->format_name)
+    fail("--format: expected wav, flac, aiff, au or ogg, got '%s'", o->format_name);
+  else if (!strcmp(o->out_path, "-"))
+    fail("writing to standard output needs --format");
+  else
+    fail("%s: cannot tell the format from the extension (use .wav, .flac, .aiff, .au, "
+         ".ogg or --format)", o->out_path);
+  if (major == SF_FORMAT_OGG) {
+    if (strcmp(o->sample_format, "pcm16") != 0)
+      fail("--sample-format: ogg is always Vorbis");
+    return SF_FORMAT_OGG | SF_FORMAT_VORBIS;
+  }
+  int sub;
+  if (!strcmp(o->sample_format, "pcm16"))
+    sub = SF_FORMAT_PCM_16;
+  else if (!strcmp(o->sample_format, "pcm24"))
+    sub = SF_FORMAT_PCM_24;
+  else if (!strcmp(o->sample_format, "float"))
+    sub = SF_FORMAT_FLOAT;
+  else
+    fail("--sample-format: expected pcm16, pcm24 or float, got '%s'", o->sample_format);
+  if (major == SF_FORMAT_FLAC && sub == SF_FORMAT_FLOAT)
+    fail("--sample-format: FLAC cannot hold float samples");
+  return major | sub;
+}
+
+static void write_audio(const options *o, const float *samples, size_t count) {
+  SF_INFO info;
+  memset(&info, 0, sizeof info);
+  info.samplerate = (int)o->rate_hz;
+  info.channels = 1;
+  info.format = choose_format(o);
+  if (!sf_format_check(&info))
+    fail("%s: libsndfile cannot write this format at %d Hz", o->out_path, info.samplerate);
+  memory_file memory = {NULL, 0, 0, 0};
+  SF_VIRTUAL_IO io = {mem_length, mem_seek, mem_read, mem_write, mem_tell};
+  SNDFILE *file = sf_open_virtual(&io, SFM_WRITE, &info, &memory);
+  if (!file) fail("%s: cannot start the sound file: %s", o->out_path, sf_strerror(NULL));
+  /* Clip instead of wrapping if a float ever rounds past full scale. */
+  sf_command(file, SFC_SET_CLIPPING, NULL, SF_TRUE);
+  if (sf_writef_float(file, samples, (sf_count_t)count) != (sf_count_t)count) {
+    char reason[256];
+    snprintf(reason, sizeof reason, "%s", sf_strerror(file));
+    sf_close(file);
+    fail("%s: cannot encode the samples: %s", o->out_path, reason);
+  }
+  if (sf_close(file) != 0) fail("%s: cannot finish the sound file", o->out_path);
+
+  int to_stdout = !strcmp(o->out_path, "-");
+  FILE *stream = to_stdout ? stdout : fopen(o->out_path, "wb");
+  if (!stream) fail("%s: cannot open for writing: %s", o->out_path, strerror(errno));
+  size_t written = fwrite(memory.bytes, 1, (size_t)memory.size, stream);
+  int close_failed = to_stdout ? fflush(stream) != 0 : fclose(stream) != 0;
+  free(memory.bytes);
+  if (written != (size_t)memory.size || close_failed) {
+    if (!to_stdout) remove(o->out_path);
+    fail("%s: cannot write: %s", o->out_path, strerror(errno));
+  }
+}
+
+static void write_truth(const options *o, double total_s) {
+  FILE *stream = fopen(o->f0_out_path, "w");
+  if (!stream) fail("%s: cannot open for writing: %s", o->f0_out_path, strerror(errno));
+  fputs("time_s,f0_hz\n", stream);
+  const double voice_start = o->pad_before_s, voice_end = o->pad_before_s + o->duration_s;
+  /* Frame i at i * 10 ms, as long as it lies inside the file. */
+  for (long i = 0;; i++) {
+    double t = (double)i * TRUTH_STEP_S;
+    if (t > total_s + 1e-9) break;
+    double f0 = 0.0;
+    if (t >= voice_start - 1e-9 && t <= voice_end + 1e-9) {
+      double local = t - voice_start;
+      if (local < 0.0) local = 0.0;
+      if (local > o->duration_s) local = o->duration_s;
+      f0 = f0_at(o, local);
+    }
+    fprintf(stream, "%.2f,%.4f\n", t, f0);
+  }
+  if (fclose(stream) != 0) fail("%s: cannot write: %s", o->f0_out_path, strerror(errno));
+}
+
+int main(int argc, char **argv) {
+  options o;
+  parse_options(argc, argv, &o);
+  const double rate = o.rate_hz;
+  /* Boundaries rounded once each, so that the lengths add up exactly. */
+  const size_t before = (size_t)llround(o.pad_before_s * rate);
+  const size_t voiced = (size_t)llround((o.pad_before_s + o.duration_s) * rate) - before;
+  const size_t total =
+      (size_t)llround((o.pad_before_s + o.duration_s + o.pad_after_s) * rate);
+  if (voiced < 2) fail("--duration is shorter than two samples");
+
+  /* The F0 must stay inside (0, Nyquist) everywhere. */
+  double f0_max = 0.0, f0_min = INFINITY;
+  for (size_t n = 0; n <= voiced; n++) {
+    double f0 = f0_at(&o, (double)n / rate);
+    if (f0 > f0_max) f0_max = f0;
+    if (f0 < f0_min) f0_min = f0;
+  }
+  if (!(f0_max < 0.45 * rate))
+    fail("the F0 reaches %.1f Hz, above 0.45 x the sample rate (%g Hz)", f0_max, rate);
+  if (!(f0_min >= 1.0)) fail("the F0 falls to %.3f Hz, below 1 Hz", f0_min);
+
+  float *samples = calloc(total, sizeof *samples);
+  if (!samples) fail("out of memory for %zu samples", total);
+  synthesise_voice(&o, samples + before, voiced);
+
+  double voice_power = 0.0;
+  for (size_t n = 0; n < voiced; n++) {
+    samples[before + n] = (float)(samples[before + n] * o.peak);
+    voice_power += (double)samples[before + n] * samples[before + n];
+  }
+  voice_power /= (double)voiced;
+
+  if (o.has_noise) {
+    uint64_t state = o.seed;
+    double sigma = sqrt(voice_power / pow(10.0, o.noise_snr_db / 10.0));
+    double peak = 0.0;
+    for (size_t n = 0; n < total; n++) {
+      samples[n] = (float)(samples[n] + sigma * gaussian(&state));
+      if (fabs(samples[n]) > peak) peak = fabs(samples[n]);
+    }
+    /* Keep the mix inside full scale (the SNR does not change). */
+    if (peak > 0.999)
+      for (size_t n = 0; n < total; n++) samples[n] = (float)(samples[n] * 0.999 / peak);
+  }
+
+  write_audio(&o, samples, total);
+  free(samples);
+  if (o.f0_out_path) write_truth(&o, (double)total / rate);
+  return 0;
+}

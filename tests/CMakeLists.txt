@@ -1,0 +1,18 @@
+# One test program per module, then end-to-end and viewer tests.
+set(INTOMO_UNIT_TESTS decode contour trajectory fit export)
+foreach(name IN LISTS INTOMO_UNIT_TESTS)
+  add_executable(test_${name} test_${name}.c)
+  target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)
+  target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME ${name} COMMAND test_${name})
+  set_tests_properties(${name} PROPERTIES
+    ENVIRONMENT "INTOMO_SOURCE_DIR=${PROJECT_SOURCE_DIR};INTOMO_BUILD_DIR=${PROJECT_BINARY_DIR}")
+endforeach()
+
+# End to end through the command-line tool.
+add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+
+# Khronos glTF-Validator over clips the CLI writes (node, tests/node).
+add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
