@@ -1,0 +1,43 @@
+# intomo — the two commands a new user needs are `make demo` and `make check`.
+BUILD_DIR ?= build
+SANITIZE_DIR ?= build-sanitize
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+DEMO_INPUT ?= samples/two-accents.wav
+DEMO_OUT ?= out
+
+.PHONY: all deps build demo check check-sanitize samples clean
+
+all: build
+
+deps:
+	@bash scripts/install-deps
+
+$(BUILD_DIR)/CMakeCache.txt:
+	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo
+
+build: deps $(BUILD_DIR)/CMakeCache.txt
+	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+demo: build
+	@mkdir -p $(DEMO_OUT)
+	$(BUILD_DIR)/intomo fit $(DEMO_INPUT) -o $(DEMO_OUT)/demo.glb --csv $(DEMO_OUT)/demo.csv
+	@echo
+	@echo "The clip:    $(abspath $(DEMO_OUT)/demo.glb)  (open it in any glTF viewer or Blender)"
+	@echo "The motion:  $(abspath $(DEMO_OUT)/demo.csv)"
+
+check: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
+
+# The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+check-sanitize: deps
+	cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=Debug -DINTOMO_SANITIZE=ON
+	cmake --build $(SANITIZE_DIR) -j $(JOBS)
+	cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
+
+# Regenerates the sample voices (scripts/make-samples).
+samples: build
+	bash scripts/make-samples $(BUILD_DIR)/synth-voice
+
+clean:
+	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) $(DEMO_OUT)
