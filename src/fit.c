@@ -178,12 +178,59 @@ static intomo_status check_via_times(const double *via, size_t via_count, double
   return INTOMO_OK;
 }
 
-static void fill_report(const intomo_contour *c, const intomo_fit_endpoints *e,
-                        const fit_samples *s, const intomo_trajectory *t,
-                        const intomo_fit_solution *solution, double motion_per_audio,
-                        intomo_fit_report *r) {
+void intomo_fit_report_destroy(intomo_fit_report *report) {
+  if (!report) return;
+  free(report->segments);
+  memset(report, 0, sizeof *report);
+}
+
+double intomo_fit_time_scale(const intomo_contour *contour, const intomo_fit_options *options) {
+  if (!contour || !(contour->hop_s > 0.0) || contour->active_last <= contour->active_first)
+    return 1.0;
+  const double active_s = (double)(contour->active_last - contour->active_first) * contour->hop_s;
+  return options && options->duration_s > 0.0 ? options->duration_s / active_s : 1.0;
+}
+
+/* Per segment: when k P and |V| peak inside it. */
+static void fill_segments(const fit_samples *s, const intomo_trajectory *t, double k,
+                          intomo_fit_segment *segments) {
+  const size_t count = t->knot_count - 1;
+  for (size_t i = 0; i < count; i++) {
+    intomo_fit_segment *g = &segments[i];
+    g->start_s = t->knots[i].time_s;
+    g->end_s = t->knots[i + 1].time_s;
+    double best = -1.0;
+    for (size_t j = 0; j < s->count; j++) {
+      if (s->time_s[j] < g->start_s || s->time_s[j] > g->end_s) continue;
+      if (k * s->feature[j] > best) {
+        best = k * s->feature[j];
+        g->peak_target_time_s = s->time_s[j];
+      }
+    }
+    const int steps = REPORT_STEPS_PER_SEGMENT_MIN;
+    for (int q = 0; q <= steps; q++) {
+      double time = g->start_s + (g->end_s - g->start_s) * q / steps;
+      intomo_trajectory_sample at;
+      intomo_trajectory_eval(t, time, &at);
+      double speed = norm3(at.velocity_m_per_s);
+      if (speed > g->peak_speed_m_per_s) {
+        g->peak_speed_m_per_s = speed;
+        g->peak_speed_time_s = time;
+      }
+    }
+    g->peak_time_error_s = g->peak_speed_time_s - g->peak_target_time_s;
+  }
+}
+
+static intomo_status fill_report(const intomo_contour *c, const intomo_fit_endpoints *e,
+                                 const fit_samples *s, const intomo_trajectory *t,
+                                 const intomo_fit_solution *solution, double motion_per_audio,
+                                 intomo_fit_report *r, intomo_error *err) {
   memset(r, 0, sizeof *r);
   r->segment_count = t->knot_count - 1;
+  r->segments = calloc(r->segment_count, sizeof *r->segments);
+  if (!r->segments) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "fit: out of memory");
+  fill_segments(s, t, solution->k_m_per_s, r->segments);
   r->duration_s = intomo_trajectory_duration_s(t);
   r->active_start_s = c->time_s[c->active_first];
   r->audio_per_motion_s = 1.0 / motion_per_audio;
@@ -242,6 +289,7 @@ static void fill_report(const intomo_contour *c, const intomo_fit_endpoints *e,
   intomo_trajectory_eval(t, r->duration_s, &end);
   for (int d = 0; d < 3; d++) delta[d] = end.position_m[d] - e->target_m[d];
   r->end_point_error_m = norm3(delta);
+  return INTOMO_OK;
 }
 
 intomo_status intomo_fit(const intomo_contour *contour, const intomo_fit_endpoints *endpoints,
@@ -256,8 +304,8 @@ intomo_status intomo_fit(const intomo_contour *contour, const intomo_fit_endpoin
   if (status != INTOMO_OK) return status;
 
   const double active_s = (double)(contour->active_last - contour->active_first) * contour->hop_s;
+  const double motion_per_audio = intomo_fit_time_scale(contour, &o);
   const double duration_s = o.duration_s > 0.0 ? o.duration_s : active_s;
-  const double motion_per_audio = duration_s / active_s;
   status = check_via_times(via_time_s, via_count, duration_s, 2.0 * contour->hop_s * motion_per_audio,
                            err);
   if (status != INTOMO_OK) return status;
@@ -323,11 +371,12 @@ intomo_status intomo_fit(const intomo_contour *contour, const intomo_fit_endpoin
   intomo_fit_solution solution;
   status = intomo_fit_ceres_solve(&problem, trajectory, &solution, err);
   if (status == INTOMO_OK && report)
-    fill_report(contour, endpoints, &s, trajectory, &solution, motion_per_audio, report);
+    status = fill_report(contour, endpoints, &s, trajectory, &solution, motion_per_audio, report,
+                         err);
   samples_destroy(&s);
   if (status != INTOMO_OK) {
     intomo_trajectory_destroy(trajectory);
-    if (report) memset(report, 0, sizeof *report);
+    intomo_fit_report_destroy(report);
   }
   return status;
 }

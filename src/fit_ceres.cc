@@ -1,7 +1,7 @@
 // intomo — the Ceres bridge: one least-squares problem over the knot states
 // of a chain of quintic Hermite segments (DESIGN.md, stage 4).
 //
-// Parameter blocks: one per knot, [p(3), v(3), a(3)], and one for k.
+// Parameter blocks: one per knot, [p, v, a], and one for k.
 // Residuals: one per contour sample, sqrt(w) (k P - sqrt(|V|^2 + eps^2)),
 // touching the two knots of its segment; nine per segment for the jerk
 // integral (3-point Gauss-Legendre, exact for the quadratic jerk of a
@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
 #include <exception>
 #include <memory>
 #include <new>
@@ -25,8 +26,6 @@ extern "C" {
 }
 
 namespace {
-
-constexpr int kKnotSize = 9;
 
 // Coefficients of one knot's p, v, a in a derivative of x at one instant.
 struct KnotCoefficients {
@@ -48,16 +47,21 @@ void DerivativeCoefficients(double s, double h, int n, KnotCoefficients* start,
   end->p = scale * w[5];
 }
 
+// A knot block of dimension D holds [p(D), v(D), a(D)].
+template <int D>
 void Combine(const KnotCoefficients& c0, const double* k0, const KnotCoefficients& c1,
-             const double* k1, double out[3]) {
-  for (int d = 0; d < 3; d++) {
-    out[d] = c0.p * k0[d] + c0.v * k0[3 + d] + c0.a * k0[6 + d] + c1.p * k1[d] +
-             c1.v * k1[3 + d] + c1.a * k1[6 + d];
+             const double* k1, double out[D]) {
+  for (int d = 0; d < D; d++) {
+    out[d] = c0.p * k0[d] + c0.v * k0[D + d] + c0.a * k0[2 * D + d] + c1.p * k1[d] +
+             c1.v * k1[D + d] + c1.a * k1[2 * D + d];
   }
 }
 
-// sqrt(w) (k P - |V|_eps) for one contour sample.
-class SpeedResidual final : public ceres::SizedCostFunction<1, kKnotSize, kKnotSize, 1> {
+// sqrt(w) (k P - speed) for one contour sample. In 3-D the speed is the
+// smoothed norm |V|_eps; in 1-D (motion along the line) it is the signed
+// rate ds/dt, which makes the residual linear.
+template <int D>
+class SpeedResidual final : public ceres::SizedCostFunction<1, 3 * D, 3 * D, 1> {
  public:
   SpeedResidual(double s, double h, double feature, double weight_s, double epsilon)
       : feature_(feature), sqrt_weight_(std::sqrt(weight_s)), epsilon_(epsilon) {
@@ -66,23 +70,25 @@ class SpeedResidual final : public ceres::SizedCostFunction<1, kKnotSize, kKnotS
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    const double* k0 = parameters[0];
-    const double* k1 = parameters[1];
-    const double k = parameters[2][0];
-    double v[3];
-    Combine(c0_, k0, c1_, k1, v);
-    const double speed = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + epsilon_ * epsilon_);
-    residuals[0] = sqrt_weight_ * (k * feature_ - speed);
+    double v[D];
+    Combine<D>(c0_, parameters[0], c1_, parameters[1], v);
+    double speed = v[0];
+    if (D > 1) {
+      double sum = epsilon_ * epsilon_;
+      for (int d = 0; d < D; d++) sum += v[d] * v[d];
+      speed = std::sqrt(sum);
+    }
+    residuals[0] = sqrt_weight_ * (parameters[2][0] * feature_ - speed);
     if (!jacobians) return std::isfinite(residuals[0]);
     const KnotCoefficients* coefficients[2] = {&c0_, &c1_};
     for (int b = 0; b < 2; b++) {
       double* j = jacobians[b];
       if (!j) continue;
-      for (int d = 0; d < 3; d++) {
-        const double g = -sqrt_weight_ * v[d] / speed;
+      for (int d = 0; d < D; d++) {
+        const double g = D > 1 ? -sqrt_weight_ * v[d] / speed : -sqrt_weight_;
         j[d] = g * coefficients[b]->p;
-        j[3 + d] = g * coefficients[b]->v;
-        j[6 + d] = g * coefficients[b]->a;
+        j[D + d] = g * coefficients[b]->v;
+        j[2 * D + d] = g * coefficients[b]->a;
       }
     }
     if (jacobians[2]) jacobians[2][0] = sqrt_weight_ * feature_;
@@ -94,8 +100,9 @@ class SpeedResidual final : public ceres::SizedCostFunction<1, kKnotSize, kKnotS
   double feature_, sqrt_weight_, epsilon_;
 };
 
-// sqrt(lambda h w_q) x'''(s_q) at the three Gauss-Legendre nodes.
-class JerkResidual final : public ceres::SizedCostFunction<9, kKnotSize, kKnotSize> {
+// sqrt(lambda h w_q) times the jerk at the three Gauss-Legendre nodes.
+template <int D>
+class JerkResidual final : public ceres::SizedCostFunction<3 * D, 3 * D, 3 * D> {
  public:
   JerkResidual(double h, double lambda) {
     static const double kHalfSpread = 0.3872983346207417;  // sqrt(3/5) / 2
@@ -110,22 +117,23 @@ class JerkResidual final : public ceres::SizedCostFunction<9, kKnotSize, kKnotSi
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     for (int q = 0; q < 3; q++) {
-      double jerk[3];
-      Combine(c0_[q], parameters[0], c1_[q], parameters[1], jerk);
-      for (int d = 0; d < 3; d++) residuals[3 * q + d] = scale_[q] * jerk[d];
+      double jerk[D];
+      Combine<D>(c0_[q], parameters[0], c1_[q], parameters[1], jerk);
+      for (int d = 0; d < D; d++) residuals[D * q + d] = scale_[q] * jerk[d];
     }
     if (!jacobians) return true;
+    constexpr int kBlock = 3 * D;
     for (int b = 0; b < 2; b++) {
       double* j = jacobians[b];
       if (!j) continue;
-      std::memset(j, 0, sizeof(double) * 9 * kKnotSize);
+      std::memset(j, 0, sizeof(double) * 3 * D * kBlock);
       for (int q = 0; q < 3; q++) {
         const KnotCoefficients& c = b == 0 ? c0_[q] : c1_[q];
-        for (int d = 0; d < 3; d++) {
-          double* row = j + (3 * q + d) * kKnotSize;
+        for (int d = 0; d < D; d++) {
+          double* row = j + (D * q + d) * kBlock;
           row[d] = scale_[q] * c.p;
-          row[3 + d] = scale_[q] * c.v;
-          row[6 + d] = scale_[q] * c.a;
+          row[D + d] = scale_[q] * c.v;
+          row[2 * D + d] = scale_[q] * c.a;
         }
       }
     }
@@ -165,21 +173,15 @@ intomo_status Validate(const intomo_fit_problem* p, const intomo_trajectory* t,
   return INTOMO_OK;
 }
 
-intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
-                    intomo_fit_solution* solution, intomo_error* err) {
+// Builds and solves the problem over knot blocks of dimension D in *states
+// (3 D values per knot), the knot times taken from t. The first block is
+// fixed; the last is fixed (rest) or has its position fixed (free end).
+template <int D>
+void SolveStage(const intomo_fit_problem* p, const intomo_trajectory* t, double max_time_s,
+                std::vector<double>* states, double* k_value, ceres::Solver::Summary* summary) {
+  constexpr int kBlock = 3 * D;
   const size_t knot_count = t->knot_count;
-  std::vector<double> states(knot_count * kKnotSize);
-  for (size_t i = 0; i < knot_count; i++) {
-    const intomo_knot& k = t->knots[i];
-    double* s = &states[i * kKnotSize];
-    std::memcpy(s, k.position_m, sizeof k.position_m);
-    std::memcpy(s + 3, k.velocity_m_per_s, sizeof k.velocity_m_per_s);
-    std::memcpy(s + 6, k.acceleration_m_per_s2, sizeof k.acceleration_m_per_s2);
-  }
-  double k_value = p->k_m_per_s;
-
-  ceres::Problem::Options problem_options;
-  ceres::Problem problem(problem_options);
+  ceres::Problem problem;
   size_t segment = 0;
   for (size_t j = 0; j < p->sample_count; j++) {
     if (p->weight_s[j] == 0.0) continue;
@@ -189,44 +191,44 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
     double s = (time - t0) / (t1 - t0);
     s = s < 0.0 ? 0.0 : s > 1.0 ? 1.0 : s;
     problem.AddResidualBlock(
-        new SpeedResidual(s, t1 - t0, p->feature[j], p->weight_s[j], p->speed_epsilon_m_per_s),
-        nullptr, &states[segment * kKnotSize], &states[(segment + 1) * kKnotSize], &k_value);
+        new SpeedResidual<D>(s, t1 - t0, p->feature[j], p->weight_s[j],
+                             p->speed_epsilon_m_per_s),
+        nullptr, &(*states)[segment * kBlock], &(*states)[(segment + 1) * kBlock], k_value);
   }
   if (p->jerk_weight > 0.0) {
     for (size_t i = 0; i + 1 < knot_count; i++) {
       const double h = t->knots[i + 1].time_s - t->knots[i].time_s;
-      problem.AddResidualBlock(new JerkResidual(h, p->jerk_weight * h * h * h * h), nullptr,
-          &states[i * kKnotSize], &states[(i + 1) * kKnotSize]);
+      problem.AddResidualBlock(new JerkResidual<D>(h, p->jerk_weight * h * h * h * h), nullptr,
+                               &(*states)[i * kBlock], &(*states)[(i + 1) * kBlock]);
     }
   }
-  double* first = &states[0];
-  double* last = &states[(knot_count - 1) * kKnotSize];
-  for (double* block : {first, last}) {
-    if (!problem.HasParameterBlock(block)) problem.AddParameterBlock(block, kKnotSize);
+  for (size_t i = 0; i < knot_count; i++) {
+    if (!problem.HasParameterBlock(&(*states)[i * kBlock]))
+      problem.AddParameterBlock(&(*states)[i * kBlock], kBlock);
   }
-  if (!problem.HasParameterBlock(&k_value)) problem.AddParameterBlock(&k_value, 1);
+  if (!problem.HasParameterBlock(k_value)) problem.AddParameterBlock(k_value, 1);
+  double* first = &(*states)[0];
+  double* last = &(*states)[(knot_count - 1) * kBlock];
   problem.SetParameterBlockConstant(first);
   if (p->end_free) {
-    problem.SetManifold(last, new ceres::SubsetManifold(kKnotSize, {0, 1, 2}));
+    std::vector<int> fixed_position;
+    for (int d = 0; d < D; d++) fixed_position.push_back(d);
+    problem.SetManifold(last, new ceres::SubsetManifold(kBlock, fixed_position));
   } else {
     problem.SetParameterBlockConstant(last);
   }
   if (p->k_free) {
-    problem.SetParameterLowerBound(&k_value, 0, 1e-9);
+    problem.SetParameterLowerBound(k_value, 0, 1e-9);
   } else {
-    problem.SetParameterBlockConstant(&k_value);
-  }
-  for (size_t i = 1; i + 1 < knot_count; i++) {
-    if (!problem.HasParameterBlock(&states[i * kKnotSize]))
-      problem.AddParameterBlock(&states[i * kKnotSize], kKnotSize);
+    problem.SetParameterBlockConstant(k_value);
   }
 
   ceres::Solver::Options options;
   options.max_num_iterations = p->max_iterations;
-  options.max_solver_time_in_seconds = p->max_solve_time_s;
-  options.function_tolerance = 1e-12;
+  options.max_solver_time_in_seconds = max_time_s;
+  options.function_tolerance = 1e-10;
   options.gradient_tolerance = 1e-14;
-  options.parameter_tolerance = 1e-12;
+  options.parameter_tolerance = 1e-10;
   options.logging_type = ceres::SILENT;
   options.minimizer_progress_to_stdout = false;
   options.num_threads = 1;
@@ -239,20 +241,83 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
   } else {
     options.linear_solver_type = ceres::DENSE_QR;
   }
-  std::string why;
-  if (!options.IsValid(&why))
-    return intomo_error_set(err, INTOMO_ERR_INTERNAL, "fit: solver options rejected: %s",
-                            why.c_str());
+  ceres::Solve(options, &problem, summary);
+}
 
-  ceres::Solver::Summary summary;
+int Iterations(const ceres::Solver::Summary& summary) {
+  return summary.iterations.empty() ? 0 : static_cast<int>(summary.iterations.size() - 1);
+}
+
+// Two stages, each one Ceres problem over the whole chain:
+//  1. along the straight line from start to target, where the speed is the
+//     signed rate ds/dt and the problem is linear least squares;
+//  2. in 3-D with the smoothed |V|, started from stage 1 lifted onto the line
+//     and from the true start velocity. On a straight reach stage 2 only
+//     confirms stage 1; a sideways start velocity bends the path here.
+intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
+                    intomo_fit_solution* solution, intomo_error* err) {
+  const size_t knot_count = t->knot_count;
+  const intomo_knot& start = t->knots[0];
+  const intomo_knot& end = t->knots[knot_count - 1];
+  double direction[3], distance = 0.0;
+  for (int d = 0; d < 3; d++) {
+    direction[d] = end.position_m[d] - start.position_m[d];
+    distance += direction[d] * direction[d];
+  }
+  distance = std::sqrt(distance);
+  if (!(distance > 0.0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: the target is the start");
+  for (int d = 0; d < 3; d++) direction[d] /= distance;
+  auto along = [&](const double* v) {
+    return v[0] * direction[0] + v[1] * direction[1] + v[2] * direction[2];
+  };
+
   const auto started = std::chrono::steady_clock::now();
-  ceres::Solve(options, &problem, &summary);
+  std::vector<double> line(knot_count * 3);
+  for (size_t i = 0; i < knot_count; i++) {
+    const intomo_knot& k = t->knots[i];
+    double offset[3];
+    for (int d = 0; d < 3; d++) offset[d] = k.position_m[d] - start.position_m[d];
+    line[3 * i] = along(offset);
+    line[3 * i + 1] = along(k.velocity_m_per_s);
+    line[3 * i + 2] = along(k.acceleration_m_per_s2);
+  }
+  double k_value = p->k_m_per_s;
+  ceres::Solver::Summary line_summary;
+  SolveStage<1>(p, t, p->max_solve_time_s, &line, &k_value, &line_summary);
+  if (line_summary.termination_type == ceres::FAILURE || !Finite(line.data(), line.size()) ||
+      !std::isfinite(k_value))
+    return intomo_error_set(err, INTOMO_ERR_FIT, "fit: the solver failed along the line (%s)",
+                            line_summary.message.c_str());
+
+  std::vector<double> states(knot_count * 9);
+  for (size_t i = 0; i < knot_count; i++) {
+    double* s = &states[i * 9];
+    for (int d = 0; d < 3; d++) {
+      s[d] = start.position_m[d] + line[3 * i] * direction[d];
+      s[3 + d] = line[3 * i + 1] * direction[d];
+      s[6 + d] = line[3 * i + 2] * direction[d];
+    }
+  }
+  // The fixed states exactly as given: the start's position, velocity and
+  // acceleration; the end's position (and, at rest, velocity and acceleration).
+  std::memcpy(&states[0], start.position_m, sizeof start.position_m);
+  std::memcpy(&states[3], start.velocity_m_per_s, sizeof start.velocity_m_per_s);
+  std::memcpy(&states[6], start.acceleration_m_per_s2, sizeof start.acceleration_m_per_s2);
+  double* last = &states[(knot_count - 1) * 9];
+  std::memcpy(last, end.position_m, sizeof end.position_m);
+  if (!p->end_free) {
+    std::memcpy(last + 3, end.velocity_m_per_s, sizeof end.velocity_m_per_s);
+    std::memcpy(last + 6, end.acceleration_m_per_s2, sizeof end.acceleration_m_per_s2);
+  }
+  const double spent_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  ceres::Solver::Summary summary;
+  SolveStage<3>(p, t, std::max(1e-3, p->max_solve_time_s - spent_s), &states, &k_value, &summary);
   const auto finished = std::chrono::steady_clock::now();
 
   solution->k_m_per_s = k_value;
-  solution->iterations = static_cast<int>(summary.iterations.size() > 0
-                                              ? summary.iterations.size() - 1
-                                              : 0);
+  solution->iterations = Iterations(line_summary) + Iterations(summary);
   solution->solve_time_s = std::chrono::duration<double>(finished - started).count();
   solution->converged = summary.termination_type == ceres::CONVERGENCE;
   std::snprintf(solution->termination, sizeof solution->termination, "%s: %s",
@@ -260,12 +325,12 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
                 summary.message.c_str());
   if (summary.termination_type == ceres::FAILURE ||
       summary.termination_type == ceres::USER_FAILURE || !Finite(states.data(), states.size()) ||
-      !std::isfinite(summary.final_cost))
+      !std::isfinite(summary.final_cost) || !std::isfinite(k_value))
     return intomo_error_set(err, INTOMO_ERR_FIT, "fit: the solver failed (%s)",
                             solution->termination);
   for (size_t i = 0; i < knot_count; i++) {
     intomo_knot& k = t->knots[i];
-    const double* s = &states[i * kKnotSize];
+    const double* s = &states[i * 9];
     std::memcpy(k.position_m, s, sizeof k.position_m);
     std::memcpy(k.velocity_m_per_s, s + 3, sizeof k.velocity_m_per_s);
     std::memcpy(k.acceleration_m_per_s2, s + 6, sizeof k.acceleration_m_per_s2);

@@ -3,6 +3,8 @@
 
 #include "check.h"
 #include "intomo/fit.h"
+#include "intomo/segment.h"
+#include "chain.h"
 
 static const double HOP_S = 0.01;
 
@@ -48,6 +50,9 @@ static void test_recovers_minimum_jerk(void) {
   CHECK(fabs(at.velocity_m_per_s[0]) + fabs(at.velocity_m_per_s[1]) +
             fabs(at.velocity_m_per_s[2]) == 0.0);
   CHECK_NEAR(r.peak_speed_time_s, 0.6, 0.01);
+  CHECK(r.segments != NULL && r.segments[0].start_s == 0.0 && r.segments[0].end_s == 1.2);
+  CHECK(r.segments != NULL && fabs(r.segments[0].peak_time_error_s) < 0.011);
+  intomo_fit_report_destroy(&r);
   intomo_trajectory_destroy(&t);
   intomo_contour_destroy(&c);
 }
@@ -67,6 +72,7 @@ static void test_free_end(void) {
   intomo_fit_report rest, free_end;
   CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &rest, NULL), INTOMO_OK);
   intomo_trajectory_destroy(&t);
+  intomo_fit_report_destroy(&rest);
   o.end_condition = INTOMO_END_FREE;
   CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &free_end, NULL), INTOMO_OK);
   CHECK(free_end.r_squared >= 0.99);
@@ -77,6 +83,7 @@ static void test_free_end(void) {
   CHECK(sqrt(at.velocity_m_per_s[0] * at.velocity_m_per_s[0] +
              at.velocity_m_per_s[1] * at.velocity_m_per_s[1] +
              at.velocity_m_per_s[2] * at.velocity_m_per_s[2]) > 0.05);
+  intomo_fit_report_destroy(&free_end);
   intomo_trajectory_destroy(&t);
   intomo_contour_destroy(&c);
 }
@@ -104,6 +111,9 @@ static void test_two_segments(void) {
   /* Deterministic: the same input gives the same knots, bit for bit. */
   CHECK_STATUS(intomo_fit(&c, &e, via, 1, NULL, &again, &r_again, NULL), INTOMO_OK);
   CHECK(memcmp(t.knots, again.knots, t.knot_count * sizeof *t.knots) == 0);
+  CHECK(r.segments != NULL && r.segments[1].start_s == 0.6);
+  intomo_fit_report_destroy(&r);
+  intomo_fit_report_destroy(&r_again);
   intomo_trajectory_destroy(&t);
   intomo_trajectory_destroy(&again);
   intomo_contour_destroy(&c);
@@ -124,6 +134,7 @@ static void test_k_modes(void) {
   o.k_value = 0.2;
   CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
   CHECK_NEAR(r.k_m_per_s, 0.2, 0.0);
+  intomo_fit_report_destroy(&r);
   intomo_trajectory_destroy(&t);
   o.k_mode = INTOMO_K_FREE;
   o.end_condition = INTOMO_END_FREE;
@@ -131,6 +142,7 @@ static void test_k_modes(void) {
   CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
   CHECK_NEAR(r.k_m_per_s * 2.0, distance(e.start_m, e.target_m), 0.02);
   CHECK(r.r_squared >= 0.99);
+  intomo_fit_report_destroy(&r);
   intomo_trajectory_destroy(&t);
   o.k_mode = INTOMO_K_FIXED;
   o.k_value = -1.0;
@@ -179,7 +191,63 @@ static void test_invalid(void) {
   intomo_contour_destroy(&c);
 }
 
+/* Chains of 1 to 8 submovements: the segmenter finds the via-points within
+ * 20 ms and the fitted speed follows the true speed with R^2 >= 0.99. */
+static void test_chains(void) {
+  for (size_t m = 1; m <= 8; m++) {
+    for (unsigned seed = 1; seed <= 3; seed++) {
+      intomo_trajectory truth;
+      chain_make(m, seed * 7919u + (unsigned)m, 0.25, 0.6, &truth);
+      const double T = intomo_trajectory_duration_s(&truth);
+      size_t n = (size_t)floor(T / HOP_S + 1e-9) + 1;
+      double *feature = malloc(n * sizeof(double)), top = 0.0;
+      for (size_t j = 0; j < n; j++) {
+        feature[j] = chain_speed_at(&truth, fmin(j * HOP_S, T));
+        top = fmax(top, feature[j]);
+      }
+      for (size_t j = 0; j < n; j++) feature[j] *= 6.0 / top; /* accents of 6 semitones */
+      intomo_contour c;
+      make_contour(feature, n, &c);
+      intomo_segmentation s;
+      CHECK_STATUS(intomo_segment_find(&c, NULL, &s, NULL), INTOMO_OK);
+      CHECK(s.valley_count == m - 1);
+      double via[16];
+      intomo_segment_via_times(&s, &c, 1.0, via);
+      double worst_via = 0.0;
+      for (size_t i = 0; i < s.valley_count && i + 1 < m; i++)
+        worst_via = fmax(worst_via, fabs(via[i] - truth.knots[i + 1].time_s));
+      intomo_fit_endpoints e;
+      intomo_fit_endpoints_default(&e);
+      intomo_trajectory t;
+      intomo_fit_report r;
+      CHECK_STATUS(intomo_fit(&c, &e, via, s.valley_count, NULL, &t, &r, NULL), INTOMO_OK);
+      /* R^2 of the fitted speed against the true speed. */
+      double mean = 0.0, residual = 0.0, total = 0.0;
+      for (size_t j = 0; j < n; j++) mean += chain_speed_at(&truth, j * HOP_S) / (double)n;
+      for (size_t j = 0; j < n; j++) {
+        double want = chain_speed_at(&truth, j * HOP_S), got = chain_speed_at(&t, j * HOP_S);
+        residual += (want - got) * (want - got);
+        total += (want - mean) * (want - mean);
+      }
+      double r_squared = 1.0 - residual / total;
+      if (r_squared < 0.99 || worst_via > 0.02 || s.valley_count != m - 1)
+        fprintf(stderr, "chain of %zu (seed %u): %zu valleys, worst via error %.3f s, R^2 %.4f\n",
+                m, seed, s.valley_count, worst_via, r_squared);
+      CHECK(worst_via <= 0.02);
+      CHECK(r_squared >= 0.99);
+      CHECK(r.end_point_error_m <= 1e-9);
+      intomo_fit_report_destroy(&r);
+      intomo_trajectory_destroy(&t);
+      intomo_segmentation_destroy(&s);
+      intomo_contour_destroy(&c);
+      intomo_trajectory_destroy(&truth);
+      free(feature);
+    }
+  }
+}
+
 int main(void) {
+  test_chains();
   test_recovers_minimum_jerk();
   test_free_end();
   test_two_segments();

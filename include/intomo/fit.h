@@ -57,9 +57,20 @@ typedef struct intomo_fit_options {
   double max_solve_time_s; /* default 10 */
 } intomo_fit_options;
 
-/* What the fit did and how well the speed follows the voice. */
+/* One segment of the fitted motion, in motion time. */
+typedef struct intomo_fit_segment {
+  double start_s, end_s;
+  double peak_target_time_s; /* when k P peaks within the segment */
+  double peak_speed_time_s;  /* when |V| peaks within the segment */
+  double peak_time_error_s;  /* peak_speed_time_s - peak_target_time_s */
+  double peak_speed_m_per_s;
+} intomo_fit_segment;
+
+/* What the fit did and how well the speed follows the voice. The segments
+ * array belongs to the report (intomo_fit_report_destroy). */
 typedef struct intomo_fit_report {
   size_t segment_count;
+  intomo_fit_segment *segments; /* segment_count entries */
   double duration_s;           /* motion duration T */
   double active_start_s;       /* audio time of motion time 0 */
   double audio_per_motion_s;   /* audio seconds per motion second */
@@ -79,17 +90,24 @@ typedef struct intomo_fit_report {
   char termination[160];       /* Ceres's termination type and message */
 } intomo_fit_report;
 
+/* Frees the report's segments and zeroes it. NULL is fine. */
+void intomo_fit_report_destroy(intomo_fit_report *report);
+
 /* Fits the contour's active region. via_time_s lists via_count interior knot
  * times in motion time (strictly increasing inside (0, T)); none gives the
  * paper's single segment. On success *trajectory owns its knots
- * (intomo_trajectory_destroy) and *report is filled; on failure both are
- * zeroed and err says why. report may be NULL. */
+ * (intomo_trajectory_destroy) and *report is filled (intomo_fit_report_destroy);
+ * on failure both are zeroed and err says why. report may be NULL. */
 intomo_status intomo_fit(const intomo_contour *contour,
                          const intomo_fit_endpoints *endpoints,
                          const double *via_time_s, size_t via_count,
                          const intomo_fit_options *options,
                          intomo_trajectory *trajectory,
                          intomo_fit_report *report, intomo_error *err);
+
+/* The motion-per-audio time scale the fit will use for these options: the
+ * motion duration over the active region's duration (1 without duration_s). */
+double intomo_fit_time_scale(const intomo_contour *contour, const intomo_fit_options *options);
 
 /* The target speed k P at motion time time_s, linearly interpolated between
  * frames of the active region (0 outside). */
