@@ -35,11 +35,14 @@ add_library(intomo STATIC
   src/status.c
   src/decode.c
   src/contour.c
+  src/segment.c
   src/trajectory.c
   src/fit.c
   src/fit_ceres.cc
   src/export.c
-  src/gltf_write.cc)
+  src/gltf_write.cc
+  src/plot.c
+  src/report.c)
 target_include_directories(intomo PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
@@ -59,6 +62,11 @@ add_executable(synth_voice scripts/synth_voice.c)
 target_link_libraries(synth_voice PRIVATE intomo_warnings PkgConfig::SNDFILE m)
 set_target_properties(synth_voice PROPERTIES OUTPUT_NAME synth-voice
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# Benchmarks (not tests): `make bench`.
+add_executable(bench_fit_scaling bench/fit_scaling.c)
+target_include_directories(bench_fit_scaling PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+target_link_libraries(bench_fit_scaling PRIVATE intomo intomo_warnings m)
 
 include(CTest)
 if(BUILD_TESTING)

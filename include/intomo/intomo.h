@@ -5,8 +5,11 @@
 #include "intomo/status.h"
 #include "intomo/decode.h"
 #include "intomo/contour.h"
+#include "intomo/segment.h"
 #include "intomo/trajectory.h"
 #include "intomo/fit.h"
 #include "intomo/export.h"
+#include "intomo/plot.h"
+#include "intomo/report.h"
 
 #endif

@@ -1,0 +1,33 @@
+/* intomo — the fit plot: k·P(t) against |V(t)|, as SVG. */
+#ifndef INTOMO_PLOT_H
+#define INTOMO_PLOT_H
+
+#include "intomo/contour.h"
+#include "intomo/export.h"
+#include "intomo/fit.h"
+#include "intomo/segment.h"
+#include "intomo/status.h"
+#include "intomo/trajectory.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Draws the target speed k·P(t) and the fitted speed |V(t)| on one motion-time
+ * axis (seconds) with a speed axis (m/s), both labelled with units; marks each
+ * peak of the segmentation (if given) and each via-point (the trajectory's
+ * interior knots) and states R². title may be NULL. The SVG is self-contained
+ * (no scripts, no external resources). The caller owns *svg
+ * (intomo_bytes_destroy). Deterministic: the same inputs give the same bytes. */
+intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
+                                  const intomo_contour *contour,
+                                  const intomo_fit_report *report,
+                                  const intomo_segmentation *segmentation,
+                                  const char *title, intomo_bytes *svg,
+                                  intomo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

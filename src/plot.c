@@ -1,0 +1,502 @@
+/* intomo — the fit plot: the target speed k·P(t) against the hand speed |V(t)|,
+ * with the peaks and via-points marked, as a self-contained SVG. */
+#include "intomo/plot.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Canvas and plot-area geometry, in SVG user units. */
+static const double CANVAS_WIDTH = 900.0;
+static const double CANVAS_HEIGHT = 420.0;
+static const double AREA_LEFT = 72.0;
+static const double AREA_RIGHT = 880.0;
+static const double AREA_TOP = 68.0;
+static const double AREA_BOTTOM = 360.0;
+
+/* Hand-speed samples spread evenly over the motion, on top of one per
+ * contour frame and one per knot. */
+static const size_t HAND_SPEED_UNIFORM_SAMPLES = 600;
+/* Headroom above the highest curve before the y axis is rounded to a tick. */
+static const double Y_HEADROOM = 1.04;
+/* Longest title drawn, in code points (longer ones end in an ellipsis). */
+static const size_t TITLE_MAX_CODE_POINTS = 90;
+/* Closest two via-point labels may be, centre to centre. */
+static const double VIA_LABEL_MIN_GAP = 42.0;
+/* Relative tolerance between the report's duration and the trajectory's. */
+static const double DURATION_TOLERANCE = 1e-6;
+
+static const char *const COLOR_TARGET = "#4a6fa5";
+static const char *const COLOR_HAND = "#e8710a";
+static const char *const COLOR_PEAK = "#2c4770";
+static const char *const COLOR_VIA = "#6b6b6b";
+static const char *const COLOR_GRID = "#e6e6e6";
+static const char *const COLOR_AXIS = "#333333";
+static const char *const COLOR_TEXT = "#222222";
+static const char *const COLOR_MUTED = "#555555";
+
+/* --- a growing text buffer ------------------------------------------------ */
+
+typedef struct svg_buffer {
+  char *data;
+  size_t size, capacity;
+  int failed;
+} svg_buffer;
+
+static void svg_append(svg_buffer *b, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void svg_append(svg_buffer *b, const char *format, ...) {
+  if (b->failed) return;
+  for (;;) {
+    va_list args;
+    va_start(args, format);
+    int n = vsnprintf(b->data ? b->data + b->size : NULL, b->data ? b->capacity - b->size : 0,
+                      format, args);
+    va_end(args);
+    if (n < 0) {
+      b->failed = 1;
+      return;
+    }
+    if (b->data && b->size + (size_t)n < b->capacity) {
+      b->size += (size_t)n;
+      return;
+    }
+    size_t wanted = b->capacity * 2 + (size_t)n + 1024;
+    char *bigger = realloc(b->data, wanted);
+    if (!bigger) {
+      b->failed = 1;
+      return;
+    }
+    b->data = bigger;
+    b->capacity = wanted;
+  }
+}
+
+/* Length of the valid UTF-8 sequence at s (at most `left` bytes), or 0 when
+ * the bytes there are not one (overlong, surrogate, beyond U+10FFFF,
+ * truncated). */
+static size_t utf8_sequence_length(const unsigned char *s, size_t left) {
+  unsigned char c = s[0];
+  size_t n;
+  unsigned long cp;
+  if (c < 0x80) return 1;
+  if (c >= 0xC2 && c <= 0xDF) {
+    n = 2;
+    cp = c & 0x1Fu;
+  } else if (c >= 0xE0 && c <= 0xEF) {
+    n = 3;
+    cp = c & 0x0Fu;
+  } else if (c >= 0xF0 && c <= 0xF4) {
+    n = 4;
+    cp = c & 0x07u;
+  } else {
+    return 0;
+  }
+  if (left < n) return 0;
+  for (size_t i = 1; i < n; i++) {
+    if ((s[i] & 0xC0u) != 0x80u) return 0;
+    cp = (cp << 6) | (s[i] & 0x3Fu);
+  }
+  if ((n == 3 && cp < 0x800) || (n == 4 && cp < 0x10000) || cp > 0x10FFFF ||
+      (cp >= 0xD800 && cp <= 0xDFFF))
+    return 0;
+  return n;
+}
+
+/* Appends text as XML character data or attribute content: the five XML
+ * specials as entities, control characters XML 1.0 forbids as spaces,
+ * invalid UTF-8 as U+FFFD; at most max_code_points, then an ellipsis. */
+static void svg_append_escaped(svg_buffer *b, const char *text, size_t max_code_points) {
+  const unsigned char *s = (const unsigned char *)text;
+  size_t left = strlen(text), written = 0;
+  while (left > 0) {
+    if (written == max_code_points) {
+      svg_append(b, "\xE2\x80\xA6"); /* U+2026 HORIZONTAL ELLIPSIS */
+      return;
+    }
+    size_t n = utf8_sequence_length(s, left);
+    if (n == 0) {
+      svg_append(b, "\xEF\xBF\xBD"); /* U+FFFD REPLACEMENT CHARACTER */
+      n = 1;
+    } else if (n == 1) {
+      switch (s[0]) {
+        case '&': svg_append(b, "&amp;"); break;
+        case '<': svg_append(b, "&lt;"); break;
+        case '>': svg_append(b, "&gt;"); break;
+        case '"': svg_append(b, "&quot;"); break;
+        case '\'': svg_append(b, "&apos;"); break;
+        default: svg_append(b, "%c", s[0] < 0x20 || s[0] == 0x7F ? ' ' : (char)s[0]); break;
+      }
+    } else {
+      svg_append(b, "%.*s", (int)n, (const char *)s);
+    }
+    s += n;
+    left -= n;
+    written++;
+  }
+}
+
+/* --- axes ------------------------------------------------------------------ */
+
+/* A 1-2-5 tick step giving about `target_ticks` intervals over range. */
+static double nice_step(double range, double target_ticks) {
+  double raw = range / target_ticks;
+  double magnitude = pow(10.0, floor(log10(raw)));
+  double normalised = raw / magnitude;
+  double step = normalised < 1.5 ? 1.0 : normalised < 3.5 ? 2.0 : normalised < 7.5 ? 5.0 : 10.0;
+  return step * magnitude;
+}
+
+/* Decimals needed to print multiples of step exactly. */
+static int step_decimals(double step) {
+  int decimals = (int)ceil(-log10(step) - 1e-9);
+  return decimals < 0 ? 0 : decimals > 9 ? 9 : decimals;
+}
+
+typedef struct plot_axes {
+  double duration_s;      /* x from 0 to duration_s */
+  double speed_max_m_per_s; /* y from 0 to speed_max_m_per_s */
+  double x_step_s, y_step_m_per_s;
+} plot_axes;
+
+static double axis_x(const plot_axes *a, double time_s) {
+  return AREA_LEFT + (AREA_RIGHT - AREA_LEFT) * time_s / a->duration_s;
+}
+
+static double axis_y(const plot_axes *a, double speed_m_per_s) {
+  return AREA_BOTTOM - (AREA_BOTTOM - AREA_TOP) * speed_m_per_s / a->speed_max_m_per_s;
+}
+
+/* --- the data ------------------------------------------------------------- */
+
+/* k·P at motion time time_s: the contour's feature linearly interpolated
+ * between frames of the active region, 0 outside it (as
+ * intomo_fit_target_speed computes it, without needing the fit module). */
+static double target_speed_at(const intomo_contour *c, const intomo_fit_report *r, double time_s) {
+  double audio_time_s = r->active_start_s + time_s * r->audio_per_motion_s;
+  double position = (audio_time_s - c->time_s[0]) / c->hop_s;
+  double first = (double)c->active_first, last = (double)c->active_last;
+  if (!(position >= first - 1e-9 && position <= last + 1e-9)) return 0.0;
+  position = fmin(fmax(position, first), last);
+  size_t i = (size_t)floor(position);
+  if (i >= c->active_last) return r->k_m_per_s * c->feature[c->active_last];
+  double t = position - (double)i;
+  return r->k_m_per_s * (c->feature[i] * (1.0 - t) + c->feature[i + 1] * t);
+}
+
+static double frame_motion_time_s(const intomo_contour *c, const intomo_fit_report *r, size_t j) {
+  return (c->time_s[j] - r->active_start_s) / r->audio_per_motion_s;
+}
+
+static double hand_speed_at(const intomo_trajectory *t, double time_s) {
+  intomo_trajectory_sample at;
+  intomo_trajectory_eval(t, time_s, &at);
+  const double *v = at.velocity_m_per_s;
+  return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+static int compare_doubles(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* The hand-speed sample times: an even grid, every active frame and every
+ * knot, sorted and without duplicates. *times is malloc'd. */
+static intomo_status hand_sample_times(const intomo_trajectory *t, const intomo_contour *c,
+                                       const intomo_fit_report *r, double duration_s,
+                                       double **times, size_t *count, intomo_error *err) {
+  size_t frames = c->active_last - c->active_first + 1;
+  size_t capacity = HAND_SPEED_UNIFORM_SAMPLES + 1 + frames + t->knot_count;
+  double *s = malloc(capacity * sizeof *s);
+  if (!s) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
+  size_t n = 0;
+  for (size_t i = 0; i <= HAND_SPEED_UNIFORM_SAMPLES; i++)
+    s[n++] = duration_s * (double)i / (double)HAND_SPEED_UNIFORM_SAMPLES;
+  for (size_t j = c->active_first; j <= c->active_last; j++) {
+    double time_s = frame_motion_time_s(c, r, j);
+    if (time_s > 0.0 && time_s < duration_s) s[n++] = time_s;
+  }
+  for (size_t k = 0; k < t->knot_count; k++) s[n++] = t->knots[k].time_s;
+  qsort(s, n, sizeof *s, compare_doubles);
+  size_t kept = 0;
+  for (size_t i = 0; i < n; i++) {
+    if (kept > 0 && s[i] - s[kept - 1] <= 1e-12 * duration_s) continue;
+    s[kept++] = s[i];
+  }
+  *times = s;
+  *count = kept;
+  return INTOMO_OK;
+}
+
+/* --- validation ----------------------------------------------------------- */
+
+static intomo_status check_inputs(const intomo_trajectory *t, const intomo_contour *c,
+                                  const intomo_fit_report *r, const intomo_segmentation *g,
+                                  intomo_error *err) {
+  intomo_status status = intomo_trajectory_check(t, err);
+  if (status != INTOMO_OK) return status;
+  if (!c || !c->time_s || !c->feature || c->frame_count < 2)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "plot: no contour given");
+  if (!(isfinite(c->hop_s) && c->hop_s > 0.0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the contour's hop %g s is not positive", c->hop_s);
+  if (c->active_first > c->active_last || c->active_last >= c->frame_count)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the contour's active region (frames %zu .. %zu of %zu) is "
+                            "not inside it", c->active_first, c->active_last, c->frame_count);
+  for (size_t j = c->active_first; j <= c->active_last; j++) {
+    if (!isfinite(c->time_s[j]) || !isfinite(c->feature[j]))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "plot: contour frame %zu is not finite", j);
+  }
+  if (!r) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "plot: no fit report given");
+  if (!(isfinite(r->duration_s) && r->duration_s > 0.0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the motion duration %g s is not positive", r->duration_s);
+  double duration_s = intomo_trajectory_duration_s(t);
+  if (fabs(duration_s - r->duration_s) > DURATION_TOLERANCE * duration_s)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the report's duration %g s is not the trajectory's %g s",
+                            r->duration_s, duration_s);
+  if (!isfinite(r->active_start_s))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the report's active start is not finite");
+  if (!(isfinite(r->audio_per_motion_s) && r->audio_per_motion_s > 0.0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the report's time scale %g audio s per motion s is not "
+                            "positive", r->audio_per_motion_s);
+  if (!isfinite(r->k_m_per_s))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the report's k is not finite");
+  if (g) {
+    if (g->peak_count > 0 && !g->peaks)
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "plot: the segmentation has %zu peaks but no peak array",
+                              g->peak_count);
+    for (size_t i = 0; i < g->peak_count; i++) {
+      if (!isfinite(g->peaks[i].time_s))
+        return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                                "plot: the time of peak %zu is not finite", i);
+    }
+  }
+  return INTOMO_OK;
+}
+
+/* --- drawing -------------------------------------------------------------- */
+
+static void draw_header(svg_buffer *b, const intomo_trajectory *t, const intomo_fit_report *r,
+                        const char *title) {
+  svg_append(b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
+                "font-weight=\"600\" fill=\"%s\">", AREA_LEFT, COLOR_TEXT);
+  svg_append_escaped(b, title ? title : "intomo fit", TITLE_MAX_CODE_POINTS);
+  svg_append(b, "</text>\n");
+  size_t segments = r->segment_count > 0 ? r->segment_count : t->knot_count - 1;
+  svg_append(b, "<text class=\"subtitle\" x=\"%.2f\" y=\"48\" fill=\"%s\">", AREA_LEFT,
+             COLOR_MUTED);
+  if (isfinite(r->r_squared))
+    svg_append(b, "R\xC2\xB2 = %.3f", r->r_squared);
+  else
+    svg_append(b, "R\xC2\xB2 = n/a");
+  svg_append(b, ", %zu segment%s</text>\n", segments, segments == 1 ? "" : "s");
+}
+
+/* The legend: one row, right-aligned on the subtitle's line. */
+static void draw_legend(svg_buffer *b) {
+  const double y = 44.0;
+  double x = 444.0;
+  svg_append(b, "<g class=\"legend\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
+  svg_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+                "stroke-width=\"2.5\" stroke-dasharray=\"7 4\"/>", x, y, x + 26.0, y,
+             COLOR_TARGET);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">target speed k\xC2\xB7P(t)</text>\n", x + 32.0,
+             y + 4.0);
+  x += 166.0;
+  svg_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+                "stroke-width=\"2.2\"/>", x, y, x + 26.0, y, COLOR_HAND);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">hand speed |V(t)|</text>\n", x + 32.0, y + 4.0);
+  x += 150.0;
+  svg_append(b, "<path d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"/>", x + 6.0, y + 4.0,
+             COLOR_PEAK);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">peak</text>\n", x + 16.0, y + 4.0);
+  x += 54.0;
+  svg_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+                "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>", x + 6.0, y - 7.0, x + 6.0,
+             y + 6.0, COLOR_VIA);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">via-point</text>\n", x + 14.0, y + 4.0);
+  svg_append(b, "</g>\n");
+}
+
+static void draw_axes(svg_buffer *b, const plot_axes *a) {
+  svg_append(b, "<g class=\"axes\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
+  int decimals = step_decimals(a->x_step_s);
+  for (long i = 0;; i++) {
+    double value = (double)i * a->x_step_s;
+    if (value > a->duration_s * (1.0 + 1e-9)) break;
+    svg_append(b, "<g class=\"tick-x\" transform=\"translate(%.2f,0)\">"
+                  "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
+                  "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
+                  "<text y=\"%.2f\" text-anchor=\"middle\">%.*f</text></g>\n",
+               axis_x(a, value), AREA_TOP, AREA_BOTTOM, COLOR_GRID, AREA_BOTTOM,
+               AREA_BOTTOM + 5.0, COLOR_AXIS, AREA_BOTTOM + 19.0, decimals, value);
+  }
+  decimals = step_decimals(a->y_step_m_per_s);
+  for (long i = 0;; i++) {
+    double value = (double)i * a->y_step_m_per_s;
+    if (value > a->speed_max_m_per_s * (1.0 + 1e-9)) break;
+    svg_append(b, "<g class=\"tick-y\" transform=\"translate(0,%.2f)\">"
+                  "<line x1=\"%.2f\" x2=\"%.2f\" stroke=\"%s\"/>"
+                  "<line x1=\"%.2f\" x2=\"%.2f\" stroke=\"%s\"/>"
+                  "<text x=\"%.2f\" dy=\"0.32em\" text-anchor=\"end\">%.*f</text></g>\n",
+               axis_y(a, value), AREA_LEFT, AREA_RIGHT, COLOR_GRID, AREA_LEFT - 5.0,
+               AREA_LEFT, COLOR_AXIS, AREA_LEFT - 8.0, decimals, value);
+  }
+  svg_append(b, "<path class=\"frame\" d=\"M %.2f,%.2f V %.2f H %.2f\" fill=\"none\" "
+                "stroke=\"%s\"/>\n", AREA_LEFT, AREA_TOP, AREA_BOTTOM, AREA_RIGHT, COLOR_AXIS);
+  svg_append(b, "<text class=\"x-label\" x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" "
+                "font-size=\"13\">time (s)</text>\n", (AREA_LEFT + AREA_RIGHT) / 2.0,
+             AREA_BOTTOM + 42.0);
+  svg_append(b, "<text class=\"y-label\" transform=\"translate(22,%.2f) rotate(-90)\" "
+                "text-anchor=\"middle\" font-size=\"13\">speed (m/s)</text>\n",
+             (AREA_TOP + AREA_BOTTOM) / 2.0);
+  svg_append(b, "</g>\n");
+}
+
+/* Each via-point: a dashed vertical line, labelled with its time above the
+ * plot area unless the previous label is too close (the time is then in the
+ * line's tooltip only). */
+static void draw_vias(svg_buffer *b, const plot_axes *a, const intomo_trajectory *t) {
+  double last_label_x = -INFINITY;
+  for (size_t k = 1; k + 1 < t->knot_count; k++) {
+    double time_s = t->knots[k].time_s, x = axis_x(a, time_s);
+    svg_append(b, "<g class=\"via\"><title>via-point at %.3f s</title>"
+                  "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+                  "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>",
+               time_s, x, AREA_TOP, x, AREA_BOTTOM, COLOR_VIA);
+    if (x - last_label_x >= VIA_LABEL_MIN_GAP) {
+      svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" font-size=\"11\" "
+                    "fill=\"%s\">%.2f s</text>",
+                 x, AREA_TOP - 5.0, COLOR_VIA, time_s);
+      last_label_x = x;
+    }
+    svg_append(b, "</g>\n");
+  }
+}
+
+static void draw_target(svg_buffer *b, const plot_axes *a, const intomo_contour *c,
+                        const intomo_fit_report *r) {
+  svg_append(b, "<path class=\"target-speed\" fill=\"none\" stroke=\"%s\" "
+                "stroke-width=\"2.5\" stroke-dasharray=\"7 4\" stroke-linejoin=\"round\" d=\"",
+             COLOR_TARGET);
+  const char *command = "M";
+  for (size_t j = c->active_first; j <= c->active_last; j++) {
+    double time_s = fmin(fmax(frame_motion_time_s(c, r, j), 0.0), a->duration_s);
+    svg_append(b, "%s%.2f,%.2f", command, axis_x(a, time_s),
+               axis_y(a, r->k_m_per_s * c->feature[j]));
+    command = " L";
+  }
+  svg_append(b, "\"/>\n");
+}
+
+static void draw_hand(svg_buffer *b, const plot_axes *a, const double *times,
+                      const double *speeds, size_t count) {
+  svg_append(b, "<path class=\"hand-speed\" fill=\"none\" stroke=\"%s\" stroke-width=\"2.2\" "
+                "stroke-linejoin=\"round\" d=\"", COLOR_HAND);
+  for (size_t i = 0; i < count; i++)
+    svg_append(b, "%s%.2f,%.2f", i == 0 ? "M" : " L", axis_x(a, times[i]),
+               axis_y(a, speeds[i]));
+  svg_append(b, "\"/>\n");
+}
+
+static void draw_peaks(svg_buffer *b, const plot_axes *a, const intomo_contour *c,
+                       const intomo_fit_report *r, const intomo_segmentation *g) {
+  if (!g) return;
+  for (size_t i = 0; i < g->peak_count; i++) {
+    double time_s = (g->peaks[i].time_s - r->active_start_s) / r->audio_per_motion_s;
+    double clamped = fmin(fmax(time_s, 0.0), a->duration_s);
+    double speed = target_speed_at(c, r, clamped);
+    svg_append(b, "<path class=\"peak\" d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"><title>"
+                  "peak at %.3f s</title></path>\n",
+               axis_x(a, clamped), axis_y(a, speed) - 2.0, COLOR_PEAK, time_s);
+  }
+}
+
+intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
+                                  const intomo_contour *contour,
+                                  const intomo_fit_report *report,
+                                  const intomo_segmentation *segmentation,
+                                  const char *title, intomo_bytes *svg,
+                                  intomo_error *err) {
+  if (!svg) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "plot: no output given");
+  memset(svg, 0, sizeof *svg);
+  intomo_status status = check_inputs(trajectory, contour, report, segmentation, err);
+  if (status != INTOMO_OK) return status;
+
+  const double duration_s = intomo_trajectory_duration_s(trajectory);
+  double *times = NULL;
+  size_t count = 0;
+  status = hand_sample_times(trajectory, contour, report, duration_s, &times, &count, err);
+  if (status != INTOMO_OK) return status;
+  double *speeds = malloc(count * sizeof *speeds);
+  if (!speeds) {
+    free(times);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
+  }
+
+  double highest = 0.0;
+  for (size_t i = 0; i < count; i++) {
+    speeds[i] = hand_speed_at(trajectory, times[i]);
+    highest = fmax(highest, speeds[i]);
+  }
+  for (size_t j = contour->active_first; j <= contour->active_last; j++)
+    highest = fmax(highest, report->k_m_per_s * contour->feature[j]);
+  if (!isfinite(highest)) {
+    free(times);
+    free(speeds);
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "plot: the speeds to draw are not finite");
+  }
+
+  plot_axes axes;
+  axes.duration_s = duration_s;
+  axes.x_step_s = nice_step(duration_s, 8.0);
+  if (!(highest > 0.0)) highest = 1.0;
+  axes.y_step_m_per_s = nice_step(highest * Y_HEADROOM, 5.0);
+  axes.speed_max_m_per_s =
+      ceil(highest * Y_HEADROOM / axes.y_step_m_per_s - 1e-9) * axes.y_step_m_per_s;
+
+  svg_buffer b = {0};
+  svg_append(&b, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+  svg_append(&b, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" "
+                 "viewBox=\"0 0 %.0f %.0f\" font-family=\"system-ui, -apple-system, "
+                 "'Segoe UI', Roboto, Helvetica, Arial, sans-serif\" font-size=\"13\">\n",
+             CANVAS_WIDTH, CANVAS_HEIGHT, CANVAS_WIDTH, CANVAS_HEIGHT);
+  svg_append(&b, "<title>");
+  svg_append_escaped(&b, title ? title : "intomo fit", TITLE_MAX_CODE_POINTS);
+  svg_append(&b, "</title>\n");
+  svg_append(&b, "<rect width=\"%.0f\" height=\"%.0f\" fill=\"#ffffff\"/>\n", CANVAS_WIDTH,
+             CANVAS_HEIGHT);
+  draw_header(&b, trajectory, report, title);
+  draw_legend(&b);
+  draw_axes(&b, &axes);
+  draw_vias(&b, &axes, trajectory);
+  draw_target(&b, &axes, contour, report);
+  draw_hand(&b, &axes, times, speeds, count);
+  draw_peaks(&b, &axes, contour, report, segmentation);
+  svg_append(&b, "</svg>\n");
+  free(times);
+  free(speeds);
+
+  if (b.failed) {
+    free(b.data);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
+  }
+  svg->data = (unsigned char *)b.data;
+  svg->size = b.size;
+  return INTOMO_OK;
+}

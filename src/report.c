@@ -1,0 +1,538 @@
+/* intomo — the fit report and the segmentation as JSON, written by hand into
+ * a growing buffer: two-space indentation, one record per line in arrays of
+ * records, numbers with units in their keys, non-finite numbers as null. */
+#include "intomo/report.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The defaults written for options given as 0. They mirror the defaults of
+ * the modules that apply them (src/fit.c, src/contour.c, src/segment.c,
+ * src/export.c); keep them in step. */
+static const double DEFAULT_FPS = 60.0;
+static const double DEFAULT_JERK_WEIGHT = 1e-5;
+static const double DEFAULT_SPEED_EPSILON_M_PER_S = 1e-4;
+static const int DEFAULT_MAX_ITERATIONS = 200;
+static const double DEFAULT_MAX_SOLVE_TIME_S = 10.0;
+static const double DEFAULT_HOP_S = 0.010;
+static const double DEFAULT_F0_MIN_HZ = 60.0;
+static const double DEFAULT_F0_MAX_HZ = 800.0;
+static const double DEFAULT_YIN_THRESHOLD = 0.15;
+static const double DEFAULT_FLOOR_PERCENTILE = 5.0;
+static const double DEFAULT_MIN_PROMINENCE = 1.0;
+static const double DEFAULT_MIN_PROMINENCE_FRACTION = 0.15;
+static const double DEFAULT_MIN_DISTANCE_S = 0.15;
+static const double DEFAULT_MIN_SEGMENT_S = 0.10;
+
+/* Deepest nesting the writer supports (the report uses four levels). */
+enum { JSON_MAX_DEPTH = 8 };
+
+/* --- a small JSON writer --------------------------------------------------- */
+
+typedef struct json_writer {
+  char *data;
+  size_t size, capacity;
+  int failed;                      /* an allocation failed */
+  int misused;                     /* too deep, or a close without an open */
+  int depth;                       /* open containers */
+  int empty[JSON_MAX_DEPTH + 1];   /* no member written yet in container d */
+  int on_one_line[JSON_MAX_DEPTH + 1]; /* container d is written on one line */
+} json_writer;
+
+static void json_raw(json_writer *w, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void json_raw(json_writer *w, const char *format, ...) {
+  if (w->failed) return;
+  for (;;) {
+    va_list args;
+    va_start(args, format);
+    int n = vsnprintf(w->data ? w->data + w->size : NULL, w->data ? w->capacity - w->size : 0,
+                      format, args);
+    va_end(args);
+    if (n < 0) {
+      w->failed = 1;
+      return;
+    }
+    if (w->data && w->size + (size_t)n < w->capacity) {
+      w->size += (size_t)n;
+      return;
+    }
+    size_t wanted = w->capacity * 2 + (size_t)n + 1024;
+    char *bigger = realloc(w->data, wanted);
+    if (!bigger) {
+      w->failed = 1;
+      return;
+    }
+    w->data = bigger;
+    w->capacity = wanted;
+  }
+}
+
+/* Length of the valid UTF-8 sequence at s (at most `left` bytes), or 0 when
+ * the bytes there are not one (overlong, surrogate, beyond U+10FFFF,
+ * truncated). */
+static size_t utf8_sequence_length(const unsigned char *s, size_t left) {
+  unsigned char c = s[0];
+  size_t n;
+  unsigned long cp;
+  if (c < 0x80) return 1;
+  if (c >= 0xC2 && c <= 0xDF) {
+    n = 2;
+    cp = c & 0x1Fu;
+  } else if (c >= 0xE0 && c <= 0xEF) {
+    n = 3;
+    cp = c & 0x0Fu;
+  } else if (c >= 0xF0 && c <= 0xF4) {
+    n = 4;
+    cp = c & 0x07u;
+  } else {
+    return 0;
+  }
+  if (left < n) return 0;
+  for (size_t i = 1; i < n; i++) {
+    if ((s[i] & 0xC0u) != 0x80u) return 0;
+    cp = (cp << 6) | (s[i] & 0x3Fu);
+  }
+  if ((n == 3 && cp < 0x800) || (n == 4 && cp < 0x10000) || cp > 0x10FFFF ||
+      (cp >= 0xD800 && cp <= 0xDFFF))
+    return 0;
+  return n;
+}
+
+/* A JSON string literal of the `length` bytes at text: quote, backslash and
+ * control characters escaped, valid UTF-8 passed through, invalid bytes
+ * replaced by U+FFFD so the output is always UTF-8. */
+static void json_quoted(json_writer *w, const char *text, size_t length) {
+  const unsigned char *s = (const unsigned char *)text;
+  json_raw(w, "\"");
+  while (length > 0) {
+    size_t n = utf8_sequence_length(s, length);
+    if (n == 0) {
+      json_raw(w, "\\ufffd");
+      n = 1;
+    } else if (n > 1) {
+      json_raw(w, "%.*s", (int)n, (const char *)s);
+    } else {
+      switch (s[0]) {
+        case '"': json_raw(w, "\\\""); break;
+        case '\\': json_raw(w, "\\\\"); break;
+        case '\b': json_raw(w, "\\b"); break;
+        case '\f': json_raw(w, "\\f"); break;
+        case '\n': json_raw(w, "\\n"); break;
+        case '\r': json_raw(w, "\\r"); break;
+        case '\t': json_raw(w, "\\t"); break;
+        default:
+          if (s[0] < 0x20)
+            json_raw(w, "\\u%04x", (unsigned)s[0]);
+          else
+            json_raw(w, "%c", (char)s[0]);
+          break;
+      }
+    }
+    s += n;
+    length -= n;
+  }
+  json_raw(w, "\"");
+}
+
+/* Separator, line break and indentation before a member, then its key
+ * (NULL inside arrays). */
+static void json_member(json_writer *w, const char *key) {
+  if (w->depth > 0) {
+    int d = w->depth;
+    if (!w->empty[d]) json_raw(w, ",");
+    if (w->on_one_line[d]) {
+      if (!w->empty[d]) json_raw(w, " ");
+    } else {
+      json_raw(w, "\n%*s", 2 * d, "");
+    }
+    w->empty[d] = 0;
+  }
+  if (key) {
+    json_quoted(w, key, strlen(key));
+    json_raw(w, ": ");
+  }
+}
+
+/* Opens an object ('{') or array ('['); on_one_line keeps its members on
+ * the current line. */
+static void json_open(json_writer *w, const char *key, char bracket, int on_one_line) {
+  json_member(w, key);
+  json_raw(w, "%c", bracket);
+  if (w->depth == JSON_MAX_DEPTH) {
+    w->misused = 1;
+    return;
+  }
+  w->depth++;
+  w->empty[w->depth] = 1;
+  w->on_one_line[w->depth] = on_one_line || w->on_one_line[w->depth - 1];
+}
+
+static void json_close(json_writer *w, char bracket) {
+  if (w->depth == 0) {
+    w->misused = 1;
+    return;
+  }
+  int d = w->depth--;
+  if (!w->empty[d] && !w->on_one_line[d]) json_raw(w, "\n%*s", 2 * w->depth, "");
+  json_raw(w, "%c", bracket);
+}
+
+/* A measured number, to 9 significant digits. */
+static void json_number(json_writer *w, const char *key, double value) {
+  json_member(w, key);
+  if (isfinite(value))
+    json_raw(w, "%.9g", value);
+  else
+    json_raw(w, "null");
+}
+
+/* A number that must read back exactly (times, given options): the
+ * shortest of 15, 16 or 17 significant digits that round-trips. */
+static void json_exact(json_writer *w, const char *key, double value) {
+  json_member(w, key);
+  if (!isfinite(value)) {
+    json_raw(w, "null");
+    return;
+  }
+  char text[40];
+  for (int digits = 15; digits <= 17; digits++) {
+    snprintf(text, sizeof text, "%.*g", digits, value);
+    if (strtod(text, NULL) == value) break;
+  }
+  json_raw(w, "%s", text);
+}
+
+static void json_vector(json_writer *w, const char *key, const double v[3]) {
+  json_open(w, key, '[', 1);
+  for (int i = 0; i < 3; i++) json_exact(w, NULL, v[i]);
+  json_close(w, ']');
+}
+
+static void json_integer(json_writer *w, const char *key, long long value) {
+  json_member(w, key);
+  json_raw(w, "%lld", value);
+}
+
+static void json_bool(json_writer *w, const char *key, int value) {
+  json_member(w, key);
+  json_raw(w, "%s", value ? "true" : "false");
+}
+
+static void json_null(json_writer *w, const char *key) {
+  json_member(w, key);
+  json_raw(w, "null");
+}
+
+/* A NUL-terminated string, or null for NULL. */
+static void json_string(json_writer *w, const char *key, const char *value) {
+  json_member(w, key);
+  if (value)
+    json_quoted(w, value, strlen(value));
+  else
+    json_raw(w, "null");
+}
+
+/* A positive number, or null when it is unknown (0 or less). */
+static void json_positive(json_writer *w, const char *key, double value) {
+  if (value > 0.0)
+    json_exact(w, key, value);
+  else
+    json_null(w, key);
+}
+
+/* Hands the finished text to *out, or reports why there is none. */
+static intomo_status json_finish(json_writer *w, const char *what, intomo_bytes *out,
+                                 intomo_error *err) {
+  json_raw(w, "\n");
+  if (w->failed || w->misused || w->depth != 0) {
+    free(w->data);
+    if (w->failed)
+      return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", what);
+    return intomo_error_set(err, INTOMO_ERR_INTERNAL, "%s: unbalanced JSON writer", what);
+  }
+  out->data = (unsigned char *)w->data;
+  out->size = w->size;
+  return INTOMO_OK;
+}
+
+/* --- the report ------------------------------------------------------------ */
+
+static double or_default(double given, double fallback) { return given == 0.0 ? fallback : given; }
+
+static const char *end_condition_name(intomo_end_condition c) {
+  switch (c) {
+    case INTOMO_END_REST: return "rest";
+    case INTOMO_END_FREE: return "free";
+  }
+  return NULL;
+}
+
+static const char *k_mode_name(intomo_k_mode m) {
+  switch (m) {
+    case INTOMO_K_AREA: return "area";
+    case INTOMO_K_FREE: return "free";
+    case INTOMO_K_FIXED: return "fixed";
+  }
+  return NULL;
+}
+
+static const char *feature_name(intomo_feature f) {
+  switch (f) {
+    case INTOMO_FEATURE_PITCH: return "pitch";
+    case INTOMO_FEATURE_LOUDNESS: return "loudness";
+  }
+  return NULL;
+}
+
+static intomo_status check_segmentation(const intomo_segmentation *g, const char *what,
+                                        intomo_error *err) {
+  if (g->peak_count > 0 && !g->peaks)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%s: the segmentation has %zu peaks but no peak array", what,
+                            g->peak_count);
+  if (g->valley_count > 0 && !g->valleys)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%s: the segmentation has %zu valleys but no valley array", what,
+                            g->valley_count);
+  return INTOMO_OK;
+}
+
+static void write_input(json_writer *w, const intomo_report_context *c) {
+  json_open(w, "input", '{', 0);
+  json_string(w, "name", c->input_name);
+  json_positive(w, "duration_s", c->input_duration_s);
+  json_positive(w, "sample_rate_hz", c->sample_rate_hz);
+  if (c->channel_count > 0)
+    json_integer(w, "channels", c->channel_count);
+  else
+    json_null(w, "channels");
+  json_close(w, '}');
+}
+
+static void write_options(json_writer *w, const intomo_report_context *c,
+                          const intomo_fit_report *r) {
+  intomo_fit_options fit = {0};
+  intomo_contour_options contour = {0};
+  intomo_segment_options segment = {0};
+  if (c && c->fit_options) fit = *c->fit_options;
+  if (c && c->contour_options) contour = *c->contour_options;
+  if (c && c->segment_options) segment = *c->segment_options;
+  const char *mode = c ? c->segments_mode : NULL;
+  if (!mode) mode = segment.segment_count > 0 ? "count" : "auto";
+
+  json_open(w, "options", '{', 0);
+  if (c && c->endpoints) {
+    json_vector(w, "start_m", c->endpoints->start_m);
+    json_vector(w, "target_m", c->endpoints->target_m);
+    json_vector(w, "start_velocity_m_per_s", c->endpoints->start_velocity_m_per_s);
+  }
+  json_string(w, "end_condition", end_condition_name(fit.end_condition));
+  json_string(w, "k_mode", k_mode_name(fit.k_mode));
+  if (fit.k_mode == INTOMO_K_FIXED)
+    json_exact(w, "k_value", fit.k_value);
+  else
+    json_null(w, "k_value");
+  json_exact(w, "duration_s", or_default(fit.duration_s, r->duration_s));
+  json_exact(w, "jerk_weight", or_default(fit.jerk_weight, DEFAULT_JERK_WEIGHT));
+  json_exact(w, "speed_epsilon_m_per_s",
+             or_default(fit.speed_epsilon_m_per_s, DEFAULT_SPEED_EPSILON_M_PER_S));
+  json_integer(w, "max_iterations",
+               fit.max_iterations == 0 ? DEFAULT_MAX_ITERATIONS : fit.max_iterations);
+  json_exact(w, "max_solve_time_s", or_default(fit.max_solve_time_s, DEFAULT_MAX_SOLVE_TIME_S));
+  json_exact(w, "fps", or_default(c ? c->fps : 0.0, DEFAULT_FPS));
+  json_string(w, "feature", feature_name(contour.feature));
+  json_exact(w, "f0_min_hz", or_default(contour.f0_min_hz, DEFAULT_F0_MIN_HZ));
+  json_exact(w, "f0_max_hz", or_default(contour.f0_max_hz, DEFAULT_F0_MAX_HZ));
+  json_exact(w, "hop_s", or_default(contour.hop_s, DEFAULT_HOP_S));
+  json_exact(w, "yin_threshold", or_default(contour.yin_threshold, DEFAULT_YIN_THRESHOLD));
+  json_exact(w, "floor_percentile",
+             or_default(contour.floor_percentile, DEFAULT_FLOOR_PERCENTILE));
+  json_string(w, "segments", mode);
+  if (segment.segment_count > 0)
+    json_integer(w, "segment_count", segment.segment_count);
+  else
+    json_null(w, "segment_count");
+  json_exact(w, "min_prominence", or_default(segment.min_prominence, DEFAULT_MIN_PROMINENCE));
+  json_exact(w, "min_prominence_fraction",
+             or_default(segment.min_prominence_fraction, DEFAULT_MIN_PROMINENCE_FRACTION));
+  json_exact(w, "min_distance_s", or_default(segment.min_distance_s, DEFAULT_MIN_DISTANCE_S));
+  json_exact(w, "min_segment_s", or_default(segment.min_segment_s, DEFAULT_MIN_SEGMENT_S));
+  json_close(w, '}');
+}
+
+static void write_fit(json_writer *w, const intomo_fit_report *r) {
+  json_open(w, "fit", '{', 0);
+  json_integer(w, "segment_count", (long long)r->segment_count);
+  json_exact(w, "duration_s", r->duration_s);
+  json_exact(w, "active_start_s", r->active_start_s);
+  json_exact(w, "audio_per_motion_s", r->audio_per_motion_s);
+  json_number(w, "k_m_per_s", r->k_m_per_s);
+  json_number(w, "r_squared", r->r_squared);
+  json_number(w, "rms_m_per_s", r->rms_m_per_s);
+  json_number(w, "end_point_error_m", r->end_point_error_m);
+  json_number(w, "path_length_m", r->path_length_m);
+  json_number(w, "straight_distance_m", r->straight_distance_m);
+  json_number(w, "peak_speed_m_per_s", r->peak_speed_m_per_s);
+  json_number(w, "peak_speed_time_s", r->peak_speed_time_s);
+  json_number(w, "peak_target_time_s", r->peak_target_time_s);
+  json_number(w, "peak_jerk_m_per_s3", r->peak_jerk_m_per_s3);
+  json_integer(w, "iterations", r->iterations);
+  json_number(w, "solve_time_s", r->solve_time_s);
+  json_bool(w, "converged", r->converged);
+  const char *end = memchr(r->termination, '\0', sizeof r->termination);
+  size_t length = end ? (size_t)(end - r->termination) : sizeof r->termination;
+  json_member(w, "termination");
+  json_quoted(w, r->termination, length);
+  json_close(w, '}');
+}
+
+static void write_segments(json_writer *w, const intomo_fit_report *r) {
+  json_open(w, "segments", '[', 0);
+  for (size_t i = 0; r->segments && i < r->segment_count; i++) {
+    const intomo_fit_segment *s = &r->segments[i];
+    json_open(w, NULL, '{', 1);
+    json_exact(w, "start_s", s->start_s);
+    json_exact(w, "end_s", s->end_s);
+    json_number(w, "peak_target_time_s", s->peak_target_time_s);
+    json_number(w, "peak_speed_time_s", s->peak_speed_time_s);
+    json_number(w, "peak_time_error_s", s->peak_time_error_s);
+    json_number(w, "peak_speed_m_per_s", s->peak_speed_m_per_s);
+    json_close(w, '}');
+  }
+  json_close(w, ']');
+}
+
+static void write_via_points(json_writer *w, const intomo_fit_report *r,
+                             const double *via_time_s, size_t via_count) {
+  json_open(w, "via_points", '[', 0);
+  for (size_t i = 0; i < via_count; i++) {
+    json_open(w, NULL, '{', 1);
+    json_exact(w, "time_s", via_time_s[i]);
+    json_number(w, "audio_time_s", r->active_start_s + via_time_s[i] * r->audio_per_motion_s);
+    json_close(w, '}');
+  }
+  json_close(w, ']');
+}
+
+/* Peaks and valleys with their input times and their motion times. Derived
+ * times (computed here) are written to 9 digits, so that rounding noise does
+ * not show. */
+static void write_peaks_and_valleys(json_writer *w, const intomo_segmentation *g,
+                                    const intomo_fit_report *r) {
+  json_open(w, "peaks", '[', 0);
+  for (size_t i = 0; i < g->peak_count; i++) {
+    const intomo_peak *p = &g->peaks[i];
+    json_open(w, NULL, '{', 1);
+    json_integer(w, "frame", (long long)p->frame);
+    json_exact(w, "time_s", p->time_s);
+    json_number(w, "motion_time_s", (p->time_s - r->active_start_s) / r->audio_per_motion_s);
+    json_number(w, "height", p->height);
+    json_number(w, "prominence", p->prominence);
+    json_close(w, '}');
+  }
+  json_close(w, ']');
+  json_open(w, "valleys", '[', 0);
+  for (size_t i = 0; i < g->valley_count; i++) {
+    const intomo_valley *v = &g->valleys[i];
+    json_open(w, NULL, '{', 1);
+    json_integer(w, "frame", (long long)v->frame);
+    json_exact(w, "time_s", v->time_s);
+    json_number(w, "motion_time_s", (v->time_s - r->active_start_s) / r->audio_per_motion_s);
+    json_number(w, "height", v->height);
+    json_close(w, '}');
+  }
+  json_close(w, ']');
+}
+
+intomo_status intomo_report_json(const intomo_fit_report *report,
+                                 const intomo_segmentation *segmentation,
+                                 const double *via_time_s, size_t via_count,
+                                 const intomo_report_context *context,
+                                 intomo_bytes *json, intomo_error *err) {
+  if (!json) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: no output given");
+  memset(json, 0, sizeof *json);
+  if (!report)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: no fit report given");
+  if (via_count > 0 && !via_time_s)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "report: %zu via-points but no via-point times", via_count);
+  if (segmentation) {
+    intomo_status status = check_segmentation(segmentation, "report", err);
+    if (status != INTOMO_OK) return status;
+  }
+  if (context && context->fit_options) {
+    if (!end_condition_name(context->fit_options->end_condition))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "report: unknown end condition %d",
+                              (int)context->fit_options->end_condition);
+    if (!k_mode_name(context->fit_options->k_mode))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: unknown k mode %d",
+                              (int)context->fit_options->k_mode);
+  }
+  if (context && context->contour_options &&
+      !feature_name(context->contour_options->feature))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: unknown feature %d",
+                            (int)context->contour_options->feature);
+
+  json_writer w = {0};
+  json_open(&w, NULL, '{', 0);
+  json_string(&w, "intomo_version", intomo_version());
+  if (context) write_input(&w, context);
+  write_options(&w, context, report);
+  write_fit(&w, report);
+  write_segments(&w, report);
+  write_via_points(&w, report, via_time_s, via_count);
+  if (segmentation) {
+    json_number(&w, "prominence_threshold", segmentation->threshold);
+    write_peaks_and_valleys(&w, segmentation, report);
+  }
+  json_close(&w, '}');
+  return json_finish(&w, "report", json, err);
+}
+
+intomo_status intomo_segmentation_json(const intomo_segmentation *segmentation,
+                                       const char *input_name, intomo_bytes *json,
+                                       intomo_error *err) {
+  if (!json)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "segmentation: no output given");
+  memset(json, 0, sizeof *json);
+  if (!segmentation)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "segmentation: no segmentation given");
+  intomo_status status = check_segmentation(segmentation, "segmentation", err);
+  if (status != INTOMO_OK) return status;
+
+  json_writer w = {0};
+  json_open(&w, NULL, '{', 0);
+  json_string(&w, "input", input_name);
+  json_number(&w, "threshold", segmentation->threshold);
+  json_open(&w, "peaks", '[', 0);
+  for (size_t i = 0; i < segmentation->peak_count; i++) {
+    const intomo_peak *p = &segmentation->peaks[i];
+    json_open(&w, NULL, '{', 1);
+    json_exact(&w, "time_s", p->time_s);
+    json_number(&w, "height", p->height);
+    json_number(&w, "prominence", p->prominence);
+    json_close(&w, '}');
+  }
+  json_close(&w, ']');
+  json_open(&w, "valleys", '[', 0);
+  for (size_t i = 0; i < segmentation->valley_count; i++) {
+    const intomo_valley *v = &segmentation->valleys[i];
+    json_open(&w, NULL, '{', 1);
+    json_exact(&w, "time_s", v->time_s);
+    json_number(&w, "height", v->height);
+    json_close(&w, '}');
+  }
+  json_close(&w, ']');
+  json_close(&w, '}');
+  return json_finish(&w, "segmentation", json, err);
+}
