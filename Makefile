@@ -5,7 +5,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO_INPUT ?= samples/two-accents.wav
 DEMO_OUT ?= out
 
-.PHONY: all deps build demo check check-sanitize samples clean
+.PHONY: all deps build demo check check-sanitize samples bench clean
 
 all: build
 
@@ -34,6 +34,10 @@ check-sanitize: deps
 	cmake --build $(SANITIZE_DIR) -j $(JOBS)
 	cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
+
+# Benchmarks (not tests); results and their commands are in docs/performance.md.
+bench: build
+	$(BUILD_DIR)/bench_fit_scaling 7
 
 # Regenerates the sample voices (scripts/make-samples).
 samples: build

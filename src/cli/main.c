@@ -12,6 +12,7 @@
 static const char USAGE[] =
     "usage: intomo fit INPUT -o CLIP.glb|CLIP.gltf [options]\n"
     "       intomo contour INPUT [-o CONTOUR.csv] [analysis options]\n"
+    "       intomo segment INPUT [--json] [analysis and segment options]\n"
     "       intomo --help | --version\n"
     "\n"
     "Turns a voiced intonation (a hum or an onomatopoeia whose pitch rises and\n"
@@ -23,6 +24,15 @@ static const char USAGE[] =
     "  -o, --output CLIP      the clip: .glb (one file) or .gltf (+ CLIP.bin beside it)\n"
     "  --csv TRAJ.csv         the sampled motion, one row per key:\n"
     "                         time_s,audio_time_s,x,y,z,vx,vy,vz,speed,target_speed\n"
+    "  --report FIT.json      the fit report: R^2, errors, per-segment peak times,\n"
+    "                         solver statistics, the input and the options used\n"
+    "  --plot FIT.svg         target speed k*P(t) against hand speed |V(t)|, with\n"
+    "                         peaks and via-points marked\n"
+    "  --segments auto|N      auto (default): one segment per accent (pitch peak);\n"
+    "                         N: the N most prominent peaks; 1 is the paper's model\n"
+    "  --via T1,T2,...        via-point times by hand, seconds of motion time\n"
+    "  --k area|free|VALUE    speed scale: area (default) makes the area under k*P\n"
+    "                         the straight distance; free fits it; VALUE in m/s\n"
     "  --start X,Y,Z          where the hand starts, metres (default -0.2,0.76,0.25)\n"
     "  --target X,Y,Z         the cup the hand reaches, metres (default -0.2,0.82,0.55)\n"
     "  --start-velocity X,Y,Z hand velocity at the start, m/s (default 0,0,0)\n"
@@ -40,6 +50,16 @@ static const char USAGE[] =
     "  --f0-min HZ, --f0-max HZ  pitch search range (default 60 .. 800)\n"
     "  --hop S                frame hop in seconds (default 0.01)\n"
     "\n"
+    "segment options (fit and segment):\n"
+    "  --min-prominence X     a peak must rise X semitones (dB for loudness) above\n"
+    "                         the valleys around it (default 1.0) ...\n"
+    "  --min-prominence-fraction F  ... and F of the contour's range (default 0.15)\n"
+    "  --min-distance S       peaks at least S seconds apart (default 0.15)\n"
+    "  --min-segment S        no segment shorter than S seconds (default 0.10)\n"
+    "\n"
+    "segment prints the peaks (time in the input, height, prominence) and the\n"
+    "valleys between them, which become the via-points; --json as JSON.\n"
+    "\n"
     "contour writes time_s,f0_hz,voiced_prob,loudness_db,feature per frame\n"
     "(f0_hz 0 where unvoiced) to CONTOUR.csv or standard output.\n"
     "\n"
@@ -48,12 +68,21 @@ static const char USAGE[] =
     "reaching for a cup 30 cm ahead. Exit status 0 on success; otherwise 1 and\n"
     "one line on standard error, and no output file is written or changed.\n";
 
+enum { CLI_MAX_VIA = 1000 };
+
 typedef struct cli_options {
   const char *command;
   const char *input;
   const char *output;
   const char *csv;
+  const char *report;
+  const char *plot;
   int quiet;
+  int json;
+  size_t via_count;
+  int via_given;
+  double via_time_s[CLI_MAX_VIA];
+  intomo_segment_options segment;
   intomo_fit_endpoints endpoints;
   intomo_fit_options fit;
   intomo_contour_options contour;
@@ -99,10 +128,30 @@ static int parse_vector(const char *text, double out[3]) {
   return 1;
 }
 
+/* Parses "T1,T2,..." into times; returns the count or -1. */
+static long parse_list(const char *text, double *out, size_t capacity) {
+  size_t count = 0;
+  const char *cursor = text;
+  char item[64];
+  while (*cursor) {
+    const char *comma = strchr(cursor, ',');
+    size_t length = comma ? (size_t)(comma - cursor) : strlen(cursor);
+    if (length == 0 || length >= sizeof item || count == capacity) return -1;
+    memcpy(item, cursor, length);
+    item[length] = '\0';
+    if (!parse_number(item, &out[count++])) return -1;
+    cursor += length + (comma ? 1 : 0);
+    if (comma && !*cursor) return -1;
+  }
+  return (long)count;
+}
+
 static int is_value_option(const char *arg) {
-  static const char *const names[] = {"-o", "--output", "--csv", "--start", "--target",
-                                      "--start-velocity", "--feature", "--duration", "--fps",
-                                      "--jerk-weight", "--f0-min", "--f0-max", "--hop"};
+  static const char *const names[] = {
+      "-o", "--output", "--csv", "--report", "--plot", "--start", "--target",
+      "--start-velocity", "--feature", "--duration", "--fps", "--jerk-weight", "--f0-min",
+      "--f0-max", "--hop", "--segments", "--via", "--k", "--min-prominence",
+      "--min-prominence-fraction", "--min-distance", "--min-segment"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
   return 0;
@@ -129,6 +178,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     } else if (strcmp(arg, "--free-end") == 0) {
       o->fit.end_condition = INTOMO_END_FREE;
       takes_value = 0;
+    } else if (strcmp(arg, "--json") == 0) {
+      o->json = 1;
+      takes_value = 0;
     } else if (!is_value_option(arg)) {
       return fail("%s: unknown option (see intomo --help)%s", arg, "");
     } else if (!value) {
@@ -137,6 +189,36 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       o->output = value;
     } else if (strcmp(arg, "--csv") == 0) {
       o->csv = value;
+    } else if (strcmp(arg, "--report") == 0) {
+      o->report = value;
+    } else if (strcmp(arg, "--plot") == 0) {
+      o->plot = value;
+    } else if (strcmp(arg, "--segments") == 0) {
+      if (strcmp(value, "auto") == 0) {
+        o->segment.segment_count = 0;
+      } else if (!parse_number(value, &number) || number != floor(number) || number < 1 ||
+                 number > 10000) {
+        return fail("--segments %s: expected auto or a whole number from 1 to 10000%s", value,
+                    "");
+      } else {
+        o->segment.segment_count = (int)number;
+      }
+    } else if (strcmp(arg, "--via") == 0) {
+      long n = parse_list(value, o->via_time_s, CLI_MAX_VIA);
+      if (n < 0) return fail("--via %s: expected times in seconds, T1,T2,...%s", value, "");
+      o->via_count = (size_t)n;
+      o->via_given = 1;
+    } else if (strcmp(arg, "--k") == 0) {
+      if (strcmp(value, "area") == 0) {
+        o->fit.k_mode = INTOMO_K_AREA;
+      } else if (strcmp(value, "free") == 0) {
+        o->fit.k_mode = INTOMO_K_FREE;
+      } else if (parse_number(value, &number) && number > 0.0) {
+        o->fit.k_mode = INTOMO_K_FIXED;
+        o->fit.k_value = number;
+      } else {
+        return fail("--k %s: expected area, free or a speed scale > 0 in m/s%s", value, "");
+      }
     } else if (strcmp(arg, "--start") == 0) {
       if (!parse_vector(value, o->endpoints.start_m))
         return fail("--start %s: not three numbers X,Y,Z%s", value, "");
@@ -171,11 +253,26 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     } else if (strcmp(arg, "--hop") == 0) {
       if (!(number > 0.0)) return fail("--hop %s: must be greater than 0%s", value, "");
       o->contour.hop_s = number;
+    } else if (strcmp(arg, "--min-prominence") == 0) {
+      if (!(number > 0.0)) return fail("--min-prominence %s: must be greater than 0%s", value, "");
+      o->segment.min_prominence = number;
+    } else if (strcmp(arg, "--min-prominence-fraction") == 0) {
+      if (!(number > 0.0 && number <= 1.0))
+        return fail("--min-prominence-fraction %s: must be in (0, 1]%s", value, "");
+      o->segment.min_prominence_fraction = number;
+    } else if (strcmp(arg, "--min-distance") == 0) {
+      if (!(number > 0.0)) return fail("--min-distance %s: must be greater than 0%s", value, "");
+      o->segment.min_distance_s = number;
+    } else if (strcmp(arg, "--min-segment") == 0) {
+      if (!(number > 0.0)) return fail("--min-segment %s: must be greater than 0%s", value, "");
+      o->segment.min_segment_s = number;
     } else {
       return fail("%s: unknown option (see intomo --help)%s", arg, "");
     }
     if (takes_value) i++;
   }
+  if (o->via_given && o->segment.segment_count > 0)
+    return fail("--via and --segments %s: give one or the other%s", "N", "");
   if (!o->input) return fail("%s: no INPUT given (a path, or - for standard input)%s",
                              o->command, "");
   return 0;
@@ -190,20 +287,32 @@ static int same_file(const char *a, const char *b) {
 }
 
 static int check_outputs(const cli_options *o) {
-  const char *outputs[2] = {o->output, o->csv};
-  for (int i = 0; i < 2; i++) {
+  const char *outputs[4] = {o->output, o->csv, o->report, o->plot};
+  for (int i = 0; i < 4; i++) {
     if (outputs[i] && same_file(o->input, outputs[i]))
       return fail("%s: the output would overwrite the input %s", outputs[i], o->input);
   }
   return 0;
 }
 
-static int load_contour(const cli_options *o, intomo_contour *contour, double *audio_s) {
+typedef struct input_info {
+  double duration_s;
+  double sample_rate_hz;
+  int channel_count;
+} input_info;
+
+static const char *input_name(const cli_options *o) {
+  return strcmp(o->input, "-") == 0 ? "standard input" : o->input;
+}
+
+static int load_contour(const cli_options *o, intomo_contour *contour, input_info *info) {
   intomo_error err;
   intomo_audio audio;
   if (intomo_audio_decode_file(o->input, &audio, &err) != INTOMO_OK)
     return fail("%s%s", err.message, "");
-  *audio_s = (double)audio.frame_count / audio.sample_rate_hz;
+  info->duration_s = (double)audio.frame_count / audio.sample_rate_hz;
+  info->sample_rate_hz = audio.sample_rate_hz;
+  info->channel_count = audio.channel_count_in_file;
   const char *name = strcmp(o->input, "-") == 0 ? "standard input" : o->input;
   intomo_status status = intomo_contour_analyse(&audio, &o->contour, name, contour, &err);
   intomo_audio_destroy(&audio);
@@ -214,8 +323,8 @@ static int load_contour(const cli_options *o, intomo_contour *contour, double *a
 static int run_contour(const cli_options *o) {
   if (check_outputs(o)) return 1;
   intomo_contour contour;
-  double audio_s = 0.0;
-  if (load_contour(o, &contour, &audio_s)) return 1;
+  input_info info;
+  if (load_contour(o, &contour, &info)) return 1;
   FILE *text = NULL;
   char *data = NULL;
   size_t size = 0;
@@ -243,47 +352,154 @@ static int run_contour(const cli_options *o) {
   return rc;
 }
 
-static int run_fit(const cli_options *o) {
-  if (!o->output) return fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s",
-                              o->input, "");
-  if (check_outputs(o)) return 1;
+/* Writes bytes to standard output. */
+static int write_stdout(const intomo_bytes *bytes) {
+  if (fwrite(bytes->data, 1, bytes->size, stdout) != bytes->size || fflush(stdout) != 0)
+    return fail("standard output: %s%s", strerror(errno), "");
+  return 0;
+}
+
+static int run_segment(const cli_options *o) {
   intomo_contour contour;
-  double audio_s = 0.0;
-  if (load_contour(o, &contour, &audio_s)) return 1;
-  const char *name = strcmp(o->input, "-") == 0 ? "standard input" : o->input;
+  input_info info;
+  if (load_contour(o, &contour, &info)) return 1;
   intomo_error err;
-  intomo_trajectory trajectory;
-  intomo_fit_report report;
-  int rc = 0;
-  if (intomo_fit(&contour, &o->endpoints, NULL, 0, &o->fit, &trajectory, &report, &err) !=
-      INTOMO_OK) {
+  intomo_segmentation seg;
+  if (intomo_segment_find(&contour, &o->segment, &seg, &err) != INTOMO_OK) {
     intomo_contour_destroy(&contour);
-    return fail("%s: %s", name, err.message);
+    return fail("%s: %s", input_name(o), err.message);
   }
+  int rc = 0;
+  if (o->json) {
+    intomo_bytes json;
+    if (intomo_segmentation_json(&seg, input_name(o), &json, &err) != INTOMO_OK)
+      rc = fail("%s: %s", input_name(o), err.message);
+    else
+      rc = write_stdout(&json);
+    intomo_bytes_destroy(&json);
+  } else {
+    printf("%s: %zu peak%s (prominence >= %.3g), %zu segment%s\n", input_name(o),
+           seg.peak_count, seg.peak_count == 1 ? "" : "s", seg.threshold,
+           seg.peak_count > 1 ? seg.peak_count : 1, seg.peak_count > 1 ? "s" : "");
+    printf("kind   time_s  height  prominence\n");
+    for (size_t i = 0; i < seg.peak_count; i++) {
+      printf("peak   %6.3f  %6.2f  %10.2f\n", seg.peaks[i].time_s, seg.peaks[i].height,
+             seg.peaks[i].prominence);
+      if (i < seg.valley_count)
+        printf("valley %6.3f  %6.2f\n", seg.valleys[i].time_s, seg.valleys[i].height);
+    }
+    if (fflush(stdout) != 0) rc = fail("standard output: %s%s", strerror(errno), "");
+  }
+  intomo_segmentation_destroy(&seg);
+  intomo_contour_destroy(&contour);
+  return rc;
+}
+
+/* Every output of a fit, built in memory, then written together. */
+static int write_fit_outputs(const cli_options *o, const intomo_contour *contour,
+                             const intomo_segmentation *seg, const double *via, size_t via_count,
+                             const intomo_trajectory *trajectory, const intomo_fit_report *report,
+                             const input_info *info) {
+  intomo_error err;
   intomo_output_set outputs = {0};
-  intomo_clip_options clip = {o->fps, name};
-  if (intomo_export_gltf_add(&outputs, o->output, &trajectory, &o->endpoints, &report, &clip,
+  intomo_clip_options clip = {o->fps, input_name(o)};
+  intomo_bytes bytes = {0};
+  int rc = 0;
+  if (intomo_export_gltf_add(&outputs, o->output, trajectory, &o->endpoints, report, &clip,
                              &err) != INTOMO_OK)
     rc = fail("%s%s", err.message, "");
-  if (rc == 0 && o->csv) {
-    intomo_bytes csv;
-    if (intomo_export_csv_memory(&trajectory, &contour, &report, o->fps, &csv, &err) !=
-            INTOMO_OK ||
-        intomo_output_set_add(&outputs, o->csv, &csv, &err) != INTOMO_OK)
-      rc = fail("%s: %s", o->csv, err.message);
+  if (rc == 0 && o->csv &&
+      (intomo_export_csv_memory(trajectory, contour, report, o->fps, &bytes, &err) != INTOMO_OK ||
+       intomo_output_set_add(&outputs, o->csv, &bytes, &err) != INTOMO_OK))
+    rc = fail("%s: %s", o->csv, err.message);
+  if (rc == 0 && o->plot &&
+      (intomo_plot_fit_svg(trajectory, contour, report, seg, input_name(o), &bytes, &err) !=
+           INTOMO_OK ||
+       intomo_output_set_add(&outputs, o->plot, &bytes, &err) != INTOMO_OK))
+    rc = fail("%s: %s", o->plot, err.message);
+  if (rc == 0 && o->report) {
+    intomo_report_context context = {
+        .input_name = input_name(o),
+        .input_duration_s = info->duration_s,
+        .sample_rate_hz = info->sample_rate_hz,
+        .channel_count = info->channel_count,
+        .endpoints = &o->endpoints,
+        .fit_options = &o->fit,
+        .contour_options = &o->contour,
+        .segment_options = &o->segment,
+        .segments_mode = o->via_given ? "via" : o->segment.segment_count > 0 ? "count" : "auto",
+        .fps = o->fps,
+    };
+    if (intomo_report_json(report, seg, via, via_count, &context, &bytes, &err) != INTOMO_OK ||
+        intomo_output_set_add(&outputs, o->report, &bytes, &err) != INTOMO_OK)
+      rc = fail("%s: %s", o->report, err.message);
   }
   if (rc == 0 && intomo_output_set_commit(&outputs, &err) != INTOMO_OK)
     rc = fail("%s%s", err.message, "");
+  intomo_bytes_destroy(&bytes);
   intomo_output_set_destroy(&outputs);
-  if (rc == 0 && !o->quiet) {
-    printf("%s: %zu segment%s, %.2f s motion, R^2 %.3f, peak speed %.3f m/s\n", name,
-           report.segment_count, report.segment_count == 1 ? "" : "s", report.duration_s,
-           report.r_squared, report.peak_speed_m_per_s);
-    printf("wrote %s%s%s\n", o->output, o->csv ? " and " : "", o->csv ? o->csv : "");
+  return rc;
+}
+
+static void print_summary(const cli_options *o, const intomo_fit_report *r, const double *via,
+                          size_t via_count) {
+  printf("%s: %zu segment%s, %.2f s motion, R^2 %.3f, peak speed %.3f m/s\n", input_name(o),
+         r->segment_count, r->segment_count == 1 ? "" : "s", r->duration_s, r->r_squared,
+         r->peak_speed_m_per_s);
+  if (via_count) {
+    printf("via-points at");
+    for (size_t i = 0; i < via_count; i++) printf("%s %.3f", i ? "," : "", via[i]);
+    printf(" s of motion time\n");
   }
+  if (!r->converged) printf("note: the solver stopped early (%s)\n", r->termination);
+  printf("wrote %s", o->output);
+  const char *extra[3] = {o->csv, o->report, o->plot};
+  for (int i = 0; i < 3; i++)
+    if (extra[i]) printf(", %s", extra[i]);
+  printf("\n");
+}
+
+static int run_fit(const cli_options *o) {
+  if (!o->output)
+    return fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s", o->input, "");
+  if (check_outputs(o)) return 1;
+  intomo_contour contour;
+  input_info info;
+  if (load_contour(o, &contour, &info)) return 1;
+  intomo_error err;
+  intomo_segmentation seg = {0};
+  const double *via = o->via_time_s;
+  size_t via_count = o->via_count;
+  double *found = NULL;
+  int rc = 0;
+  if (!o->via_given) {
+    if (intomo_segment_find(&contour, &o->segment, &seg, &err) != INTOMO_OK) {
+      intomo_contour_destroy(&contour);
+      return fail("%s: %s", input_name(o), err.message);
+    }
+    found = malloc((seg.valley_count + 1) * sizeof(double));
+    if (!found) {
+      rc = fail("%s: out of memory%s", input_name(o), "");
+    } else {
+      intomo_segment_via_times(&seg, &contour, intomo_fit_time_scale(&contour, &o->fit), found);
+      via = found;
+      via_count = seg.valley_count;
+    }
+  }
+  intomo_trajectory trajectory = {0};
+  intomo_fit_report report = {0};
+  if (rc == 0 && intomo_fit(&contour, &o->endpoints, via, via_count, &o->fit, &trajectory,
+                            &report, &err) != INTOMO_OK)
+    rc = fail("%s: %s", input_name(o), err.message);
+  if (rc == 0)
+    rc = write_fit_outputs(o, &contour, o->via_given ? NULL : &seg, via, via_count, &trajectory,
+                           &report, &info);
+  if (rc == 0 && !o->quiet) print_summary(o, &report, via, via_count);
+  free(found);
+  intomo_fit_report_destroy(&report);
   intomo_trajectory_destroy(&trajectory);
+  intomo_segmentation_destroy(&seg);
   intomo_contour_destroy(&contour);
-  (void)audio_s;
   return rc;
 }
 
@@ -307,10 +523,13 @@ int main(int argc, char **argv) {
       return 0;
     }
   }
-  if (strcmp(argv[1], "fit") != 0 && strcmp(argv[1], "contour") != 0)
-    return fail("%s: unknown command (expected fit or contour; see intomo --help)%s", argv[1],
-                "");
+  if (strcmp(argv[1], "fit") != 0 && strcmp(argv[1], "contour") != 0 &&
+      strcmp(argv[1], "segment") != 0)
+    return fail("%s: unknown command (expected fit, contour or segment; see intomo --help)%s",
+                argv[1], "");
   cli_options options;
   if (parse_arguments(argc, argv, &options)) return 1;
-  return strcmp(options.command, "fit") == 0 ? run_fit(&options) : run_contour(&options);
+  if (strcmp(options.command, "fit") == 0) return run_fit(&options);
+  if (strcmp(options.command, "segment") == 0) return run_segment(&options);
+  return run_contour(&options);
 }
