@@ -7,7 +7,8 @@
  * offset ramps, padded with silence and optionally mixed with white Gaussian
  * noise at a given SNR. The F0 track is a baseline that glides
  * exponentially (linearly in semitones) from --base-hz to --end-hz, plus
- * accents given in semitones. The same arguments give the same bytes.
+ * accents given in semitones, or (--f0-in) a table read from a CSV file and
+ * interpolated linearly. The same arguments give the same bytes.
  *
  * Used for the samples in samples/, the unit and end-to-end tests and the
  * benchmarks: --f0-out writes the true F0 at 10 ms steps.
@@ -56,6 +57,12 @@ static const vowel VOWELS[] = {
 typedef struct options {
   const char *out_path;
   const char *f0_out_path;
+  const char *f0_in_path;    /* NULL: baseline + accents */
+  double *f0_table_time_s;   /* --f0-in: strictly increasing, seconds from onset */
+  double *f0_table_hz;
+  size_t f0_table_count;
+  int duration_given;
+  int base_given;
   const char *format_name;   /* NULL: from the output extension */
   const char *sample_format; /* pcm16 (default), pcm24, float */
   double rate_hz;
@@ -106,6 +113,14 @@ static void usage(FILE *stream) {
       "  --noise-snr-db X       add white Gaussian noise (whole file) at X dB below\n"
       "                         the mean power of the voiced part\n"
       "  --seed N               noise seed (default 1)\n"
+      "  --f0-in PATH           read the F0 track from a CSV file instead of the\n"
+      "                         baseline and accents: a header line, then rows\n"
+      "                         time_s,f0_hz with time_s in seconds after the voiced\n"
+      "                         onset (>= 0, strictly increasing) and f0_hz > 0,\n"
+      "                         interpolated linearly and held constant before the\n"
+      "                         first and after the last row; the voice lasts until\n"
+      "                         the last time unless --duration is given; cannot be\n"
+      "                         combined with --base-hz, --end-hz or --accent\n"
       "  --f0-out PATH          write the true F0 as CSV: time_s,f0_hz every 10 ms\n"
       "                         from 0 (file time), 0 where there is no voice\n"
       "  -h, --help             show this help\n",
@@ -166,6 +181,115 @@ static const vowel *find_vowel(char name) {
   return NULL;
 }
 
+/* Parses one numeric CSV field of --f0-in; returns 0 if it is not a number. */
+static int parse_field(const char *text, size_t length, double *value) {
+  char buffer[128];
+  while (length > 0 && (*text == ' ' || *text == '\t')) text++, length--;
+  while (length > 0 && (text[length - 1] == ' ' || text[length - 1] == '\t')) length--;
+  if (length == 0 || length >= sizeof buffer) return 0;
+  memcpy(buffer, text, length);
+  buffer[length] = '\0';
+  char *end = NULL;
+  errno = 0;
+  *value = strtod(buffer, &end);
+  return end != buffer && *end == '\0' && errno != ERANGE && isfinite(*value);
+}
+
+/* Reads --f0-in into o->f0_table_*; sets o->duration_s to the last time unless
+ * --duration was given. Any problem is one line on stderr and exit 1. */
+static void read_f0_table(options *o) {
+  const char *path = o->f0_in_path;
+  FILE *stream = fopen(path, "r");
+  if (!stream) fail("--f0-in %s: cannot open: %s", path, strerror(errno));
+  char *line = NULL;
+  size_t line_capacity = 0, capacity = 0, count = 0;
+  double *times = NULL, *values = NULL;
+  long number = 0;
+  int seen_header = 0;
+  ssize_t length;
+  char message[256] = "";
+  errno = 0;
+  while ((length = getline(&line, &line_capacity, stream)) >= 0) {
+    number++;
+    while (length > 0 && (line[length - 1] == '\n' || line[length - 1] == '\r'))
+      line[--length] = '\0';
+    if ((size_t)length != strlen(line)) {
+      snprintf(message, sizeof message, "line %ld: contains a NUL byte", number);
+      break;
+    }
+    size_t blank = strspn(line, " \t");
+    if (line[blank] == '\0') continue; /* blank lines are ignored */
+    const char *comma = strchr(line, ',');
+    double t = 0.0, f = 0.0;
+    int numeric = comma && !strchr(comma + 1, ',') &&
+                  parse_field(line, (size_t)(comma - line), &t) &&
+                  parse_field(comma + 1, strlen(comma + 1), &f);
+    if (!seen_header) {
+      double ignored;
+      if (numeric || (comma ? parse_field(line, (size_t)(comma - line), &ignored)
+                            : parse_field(line, strlen(line), &ignored))) {
+        snprintf(message, sizeof message,
+                 "line %ld: expected a header line (time_s,f0_hz) before the data", number);
+        break;
+      }
+      seen_header = 1;
+      continue;
+    }
+    if (!numeric) {
+      snprintf(message, sizeof message, "line %ld: expected TIME_S,F0_HZ, got '%.60s'",
+               number, line);
+      break;
+    }
+    if (t < 0.0) {
+      snprintf(message, sizeof message, "line %ld: time %g s is negative", number, t);
+      break;
+    }
+    if (count > 0 && !(t > times[count - 1])) {
+      snprintf(message, sizeof message,
+               "line %ld: time %g s does not increase (previous %g s)", number, t,
+               times[count - 1]);
+      break;
+    }
+    if (!(f > 0.0)) {
+      snprintf(message, sizeof message, "line %ld: F0 %g Hz is not > 0", number, f);
+      break;
+    }
+    if (count == capacity) {
+      size_t bigger = capacity ? 2 * capacity : 1024;
+      double *t2 = realloc(times, bigger * sizeof *t2);
+      if (t2) times = t2;
+      double *v2 = t2 ? realloc(values, bigger * sizeof *v2) : NULL;
+      if (v2) values = v2;
+      if (!t2 || !v2) {
+        snprintf(message, sizeof message, "out of memory at line %ld", number);
+        break;
+      }
+      capacity = bigger;
+    }
+    times[count] = t;
+    values[count] = f;
+    count++;
+  }
+  int read_error = ferror(stream) ? (errno ? errno : EIO) : 0;
+  free(line);
+  fclose(stream);
+  if (!message[0] && read_error) snprintf(message, sizeof message, "cannot read: %s", strerror(read_error));
+  if (!message[0] && !seen_header) snprintf(message, sizeof message, "empty file");
+  if (!message[0] && count == 0) snprintf(message, sizeof message, "no data rows");
+  if (!message[0] && !o->duration_given && !(times[count - 1] > 0.0))
+    snprintf(message, sizeof message,
+             "the last time is 0 s: give --duration or more rows");
+  if (message[0]) {
+    free(times);
+    free(values);
+    fail("--f0-in %s: %s", path, message);
+  }
+  o->f0_table_time_s = times;
+  o->f0_table_hz = values;
+  o->f0_table_count = count;
+  if (!o->duration_given) o->duration_s = times[count - 1];
+}
+
 static void parse_options(int argc, char **argv, options *o) {
   memset(o, 0, sizeof *o);
   o->rate_hz = 22050.0;
@@ -203,7 +327,7 @@ static void parse_options(int argc, char **argv, options *o) {
         "-o", "--out", "--format", "--sample-format", "--rate", "--duration", "--pad",
         "--pad-before", "--pad-after", "--base-hz", "--end-hz", "--accent",
         "--accent-shape", "--vowel", "--tilt", "--ramp", "--peak", "--noise-snr-db",
-        "--seed", "--f0-out"};
+        "--seed", "--f0-out", "--f0-in"};
     int is_known = 0;
     for (size_t k = 0; k < sizeof known / sizeof known[0]; k++)
       if (!strcmp(name, known[k])) is_known = 1;
@@ -225,6 +349,7 @@ static void parse_options(int argc, char **argv, options *o) {
       o->rate_hz = parse_number(name, value);
     } else if (!strcmp(name, "--duration")) {
       o->duration_s = parse_number(name, value);
+      o->duration_given = 1;
     } else if (!strcmp(name, "--pad")) {
       o->pad_before_s = o->pad_after_s = parse_number(name, value);
     } else if (!strcmp(name, "--pad-before")) {
@@ -233,8 +358,10 @@ static void parse_options(int argc, char **argv, options *o) {
       o->pad_after_s = parse_number(name, value);
     } else if (!strcmp(name, "--base-hz")) {
       o->base_hz = parse_number(name, value);
+      o->base_given = 1;
     } else if (!strcmp(name, "--end-hz")) {
       o->end_hz = parse_number(name, value);
+      o->base_given = 1;
       if (!(o->end_hz > 0.0)) fail("--end-hz must be > 0");
     } else if (!strcmp(name, "--accent")) {
       if (o->accent_count == MAX_ACCENTS) fail("at most %d accents", MAX_ACCENTS);
@@ -268,9 +395,16 @@ static void parse_options(int argc, char **argv, options *o) {
       o->seed = (uint64_t)seed;
     } else if (!strcmp(name, "--f0-out")) {
       o->f0_out_path = value;
+    } else if (!strcmp(name, "--f0-in")) {
+      o->f0_in_path = value;
     }
   }
   if (!o->out_path) fail("no output file given (-o OUT.wav; see --help)");
+  if (o->f0_in_path) {
+    if (o->accent_count > 0) fail("--accent cannot be combined with --f0-in");
+    if (o->base_given) fail("--base-hz and --end-hz cannot be combined with --f0-in");
+    read_f0_table(o);
+  }
   if (o->end_hz < 0.0) o->end_hz = o->base_hz;
   if (!(o->rate_hz >= 1000.0 && o->rate_hz <= 768000.0) || o->rate_hz != floor(o->rate_hz))
     fail("--rate must be a whole number of Hz in 1000 .. 768000");
@@ -299,8 +433,27 @@ static double accent_value(const options *o, const accent *a, double t) {
   return a->height_st * 0.5 * (1.0 + cos(PI * d / a->width_s));
 }
 
+/* --f0-in: linear interpolation in the table, constant beyond its ends. */
+static double f0_from_table(const options *o, double t) {
+  const double *times = o->f0_table_time_s, *values = o->f0_table_hz;
+  size_t n = o->f0_table_count;
+  if (t <= times[0]) return values[0];
+  if (t >= times[n - 1]) return values[n - 1];
+  size_t lo = 0, hi = n - 1; /* times[lo] < t < times[hi] */
+  while (hi - lo > 1) {
+    size_t mid = lo + (hi - lo) / 2;
+    if (times[mid] <= t)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  double w = (t - times[lo]) / (times[hi] - times[lo]);
+  return values[lo] + w * (values[hi] - values[lo]);
+}
+
 /* F0 in Hz at t seconds after the voiced onset (0 <= t <= duration). */
 static double f0_at(const options *o, double t) {
+  if (o->f0_table_count > 0) return f0_from_table(o, t);
   double fraction = t / o->duration_s;
   double st = fraction * 12.0 * log2(o->end_hz / o->base_hz);
   for (int i = 0; i < o->accent_count; i++) st += accent_value(o, &o->accents[i], t);
@@ -619,5 +772,7 @@ int main(int argc, char **argv) {
   write_audio(&o, samples, total);
   free(samples);
   if (o.f0_out_path) write_truth(&o, (double)total / rate);
+  free(o.f0_table_time_s);
+  free(o.f0_table_hz);
   return 0;
 }

@@ -1,5 +1,5 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS decode contour trajectory fit export)
+set(INTOMO_UNIT_TESTS decode contour segment trajectory fit export plot report)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
   target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)
@@ -16,3 +16,11 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
 # Khronos glTF-Validator over clips the CLI writes (node, tests/node).
 add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+
+# A known chain of quintic segments, voiced by synth-voice --f0-in, fitted by the CLI.
+add_executable(chain_voice chain_voice.c)
+target_link_libraries(chain_voice PRIVATE intomo intomo_warnings m)
+add_test(NAME chain_audio COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/chain_audio_test.sh
+  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:synth_voice> $<TARGET_FILE:chain_voice>
+  ${PROJECT_BINARY_DIR})
+set_tests_properties(chain_audio PROPERTIES TIMEOUT 120)
