@@ -21,14 +21,16 @@ static const double DEFAULT_HOP_S = 0.010;
 static const double DEFAULT_F0_MIN_HZ = 60.0;
 static const double DEFAULT_F0_MAX_HZ = 800.0;
 static const double DEFAULT_YIN_THRESHOLD = 0.15;
-static const double DEFAULT_FLOOR_PERCENTILE = 5.0;
+static const double DEFAULT_FLOOR_PERCENTILE = 2.0;
 static const double SILENCE_BELOW_PEAK_DB = 45.0; /* frames this far below the loudest are silent */
 static const double SILENCE_ABSOLUTE_DB = -70.0;
 static const double MIN_VOICED_RUN_S = 0.100;   /* "no voiced sound" below this */
 static const double LOUDNESS_FLOOR_DB = -120.0;
 static const double BRIDGED_WEIGHT = 0.25;
 static const double MIN_FEATURE_RANGE = 0.05;  /* semitones or dB */
-enum { MIN_ISLAND_FRAMES = 3, MAX_CLOSED_GAP_FRAMES = 2, F0_MEDIAN_FRAMES = 5 };
+static const double EDGE_APERIODICITY = 0.75;
+static const double EDGE_SEMITONES = 2.0;
+enum { MIN_ISLAND_FRAMES = 3, MAX_CLOSED_GAP_FRAMES = 2, F0_MEDIAN_FRAMES = 3, EDGE_FRAMES = 2 };
 
 void intomo_contour_destroy(intomo_contour *contour) {
   if (!contour) return;
@@ -292,7 +294,8 @@ static intomo_status check_options(const intomo_contour_options *o, double sampl
   return INTOMO_OK;
 }
 
-static intomo_contour_options resolve_options(const intomo_contour_options *given) {
+void intomo_contour_options_resolve(const intomo_contour_options *given,
+                                    intomo_contour_options *out) {
   intomo_contour_options o;
   memset(&o, 0, sizeof o);
   if (given) o = *given;
@@ -301,7 +304,7 @@ static intomo_contour_options resolve_options(const intomo_contour_options *give
   if (o.f0_max_hz == 0.0) o.f0_max_hz = DEFAULT_F0_MAX_HZ;
   if (o.yin_threshold == 0.0) o.yin_threshold = DEFAULT_YIN_THRESHOLD;
   if (o.floor_percentile == 0.0) o.floor_percentile = DEFAULT_FLOOR_PERCENTILE;
-  return o;
+  *out = o;
 }
 
 /* Frame-by-frame F0, aperiodicity and level. */
@@ -312,15 +315,21 @@ static intomo_status track_frames(const intomo_audio *audio, const intomo_contou
   if (!yin_create(&y, audio->sample_rate_hz, o->f0_min_hz, o->f0_max_hz))
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch tracker");
   const double rate = audio->sample_rate_hz;
-  const long long half_frame = (long long)(y.frame_length / 2);
+  /* The products x_j x_{j+tau} of lag tau span W + tau samples from the frame
+   * start: place the frame so that this span is centred on the frame time for
+   * the lag of the previous periodic frame (the longest lag otherwise), so F0
+   * is not read early on rising and falling pitch. */
+  double lag_guess = (double)y.lag_max;
   const size_t level_half = (size_t)ceil(fmax(o->hop_s, 0.5 * (double)y.window / rate) * rate);
   for (size_t i = 0; i < c->frame_count; i++) {
     c->time_s[i] = (double)i * o->hop_s;
     long long centre = llround(c->time_s[i] * rate);
-    yin_load_frame(&y, audio->samples, audio->frame_count, centre - half_frame);
+    long long start = centre - llround(0.5 * ((double)y.window + lag_guess));
+    yin_load_frame(&y, audio->samples, audio->frame_count, start);
     double f0 = 0.0;
     aperiodicity[i] = yin_estimate(&y, rate, o->yin_threshold, &f0);
     c->f0_hz[i] = f0;
+    lag_guess = aperiodicity[i] < o->yin_threshold ? rate / f0 : (double)y.lag_max;
     double sum = 0.0;
     size_t n = 0;
     for (long long k = centre - (long long)level_half; k <= centre + (long long)level_half; k++) {
@@ -333,6 +342,27 @@ static intomo_status track_frames(const intomo_audio *audio, const intomo_contou
   }
   yin_destroy(&y);
   return INTOMO_OK;
+}
+
+/* A frame's analysis window reaches about half a window either side of it,
+ * so the frames at the voice's onset and offset see the voice only in part
+ * and seldom pass the periodicity threshold: the motion would start late and
+ * end early. Up to EDGE_FRAMES frames beyond an end of the voice join it when
+ * they are above the level gate, loosely periodic (aperiodicity below
+ * EDGE_APERIODICITY) and within EDGE_SEMITONES of the voiced frame next to
+ * them. Returns the new end frame. */
+static size_t extend_edge(intomo_contour *c, const double *aperiodicity, unsigned char *voiced,
+                          double gate_db, size_t edge, int step, size_t frame_count) {
+  for (int k = 0; k < EDGE_FRAMES; k++) {
+    if ((step < 0 && edge == 0) || (step > 0 && edge + 1 >= frame_count)) break;
+    size_t next = step < 0 ? edge - 1 : edge + 1;
+    if (!(c->loudness_db[next] > gate_db && aperiodicity[next] < EDGE_APERIODICITY &&
+          fabs(12.0 * log2(c->f0_hz[next] / c->f0_hz[edge])) < EDGE_SEMITONES))
+      break;
+    voiced[next] = 1;
+    edge = next;
+  }
+  return edge;
 }
 
 /* Linear bridging of values[first..last] across frames where known[] is 0. */
@@ -356,7 +386,8 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
   if (!name || !*name) name = "(audio)";
   if (!audio || !audio->samples || audio->frame_count == 0 || !(audio->sample_rate_hz > 0.0))
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "%s: no audio to analyse", name);
-  intomo_contour_options o = resolve_options(options);
+  intomo_contour_options o;
+  intomo_contour_options_resolve(options, &o);
   intomo_status status = check_options(&o, audio->sample_rate_hz, name, err);
   if (status != INTOMO_OK) return status;
 
@@ -405,6 +436,8 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
   size_t first = 0, last = frame_count - 1;
   while (!voiced[first]) first++;
   while (!voiced[last]) last--;
+  first = extend_edge(out, aperiodicity, voiced, gate_db, first, -1, frame_count);
+  last = extend_edge(out, aperiodicity, voiced, gate_db, last, +1, frame_count);
   out->active_first = first;
   out->active_last = last;
 

@@ -28,13 +28,15 @@ void intomo_bytes_destroy(intomo_bytes *bytes) {
   bytes->size = 0;
 }
 
+double intomo_clip_fps_resolve(double fps) { return fps == 0.0 ? DEFAULT_FPS : fps; }
+
 intomo_status intomo_clip_key_times(double duration_s, double fps, double **times_s,
                                     size_t *count, intomo_error *err) {
   if (!times_s || !count)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output for key times");
   *times_s = NULL;
   *count = 0;
-  if (fps == 0.0) fps = DEFAULT_FPS;
+  fps = intomo_clip_fps_resolve(fps);
   if (!(fps >= MIN_FPS && fps <= MAX_FPS))
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "--fps %g is outside %g .. %g", fps, MIN_FPS, MAX_FPS);

@@ -36,7 +36,7 @@ static int finite3(const double v[3]) {
   return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
-static intomo_fit_options resolve_options(const intomo_fit_options *given) {
+void intomo_fit_options_resolve(const intomo_fit_options *given, intomo_fit_options *out) {
   intomo_fit_options o;
   memset(&o, 0, sizeof o);
   if (given) o = *given;
@@ -44,7 +44,7 @@ static intomo_fit_options resolve_options(const intomo_fit_options *given) {
   if (o.speed_epsilon_m_per_s == 0.0) o.speed_epsilon_m_per_s = DEFAULT_SPEED_EPSILON_M_PER_S;
   if (o.max_iterations == 0) o.max_iterations = DEFAULT_MAX_ITERATIONS;
   if (o.max_solve_time_s == 0.0) o.max_solve_time_s = DEFAULT_MAX_SOLVE_TIME_S;
-  return o;
+  *out = o;
 }
 
 static intomo_status check_inputs(const intomo_contour *c, const intomo_fit_endpoints *e,
@@ -299,7 +299,8 @@ intomo_status intomo_fit(const intomo_contour *contour, const intomo_fit_endpoin
   if (!trajectory) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: no output given");
   memset(trajectory, 0, sizeof *trajectory);
   if (report) memset(report, 0, sizeof *report);
-  intomo_fit_options o = resolve_options(options);
+  intomo_fit_options o;
+  intomo_fit_options_resolve(options, &o);
   intomo_status status = check_inputs(contour, endpoints, &o, err);
   if (status != INTOMO_OK) return status;
 

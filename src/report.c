@@ -3,29 +3,14 @@
  * records, numbers with units in their keys, non-finite numbers as null. */
 #include "intomo/report.h"
 
+/* Options given as 0 are written as the defaults the modules apply, which
+ * their *_options_resolve functions report. */
+
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* The defaults written for options given as 0. They mirror the defaults of
- * the modules that apply them (src/fit.c, src/contour.c, src/segment.c,
- * src/export.c); keep them in step. */
-static const double DEFAULT_FPS = 60.0;
-static const double DEFAULT_JERK_WEIGHT = 1e-5;
-static const double DEFAULT_SPEED_EPSILON_M_PER_S = 1e-4;
-static const int DEFAULT_MAX_ITERATIONS = 200;
-static const double DEFAULT_MAX_SOLVE_TIME_S = 10.0;
-static const double DEFAULT_HOP_S = 0.010;
-static const double DEFAULT_F0_MIN_HZ = 60.0;
-static const double DEFAULT_F0_MAX_HZ = 800.0;
-static const double DEFAULT_YIN_THRESHOLD = 0.15;
-static const double DEFAULT_FLOOR_PERCENTILE = 5.0;
-static const double DEFAULT_MIN_PROMINENCE = 1.0;
-static const double DEFAULT_MIN_PROMINENCE_FRACTION = 0.15;
-static const double DEFAULT_MIN_DISTANCE_S = 0.15;
-static const double DEFAULT_MIN_SEGMENT_S = 0.10;
 
 /* Deepest nesting the writer supports (the report uses four levels). */
 enum { JSON_MAX_DEPTH = 8 };
@@ -319,12 +304,12 @@ static void write_input(json_writer *w, const intomo_report_context *c) {
 
 static void write_options(json_writer *w, const intomo_report_context *c,
                           const intomo_fit_report *r) {
-  intomo_fit_options fit = {0};
-  intomo_contour_options contour = {0};
-  intomo_segment_options segment = {0};
-  if (c && c->fit_options) fit = *c->fit_options;
-  if (c && c->contour_options) contour = *c->contour_options;
-  if (c && c->segment_options) segment = *c->segment_options;
+  intomo_fit_options fit;
+  intomo_contour_options contour;
+  intomo_segment_options segment;
+  intomo_fit_options_resolve(c ? c->fit_options : NULL, &fit);
+  intomo_contour_options_resolve(c ? c->contour_options : NULL, &contour);
+  intomo_segment_options_resolve(c ? c->segment_options : NULL, &segment);
   const char *mode = c ? c->segments_mode : NULL;
   if (!mode) mode = segment.segment_count > 0 ? "count" : "auto";
 
@@ -341,30 +326,30 @@ static void write_options(json_writer *w, const intomo_report_context *c,
   else
     json_null(w, "k_value");
   json_exact(w, "duration_s", or_default(fit.duration_s, r->duration_s));
-  json_exact(w, "jerk_weight", or_default(fit.jerk_weight, DEFAULT_JERK_WEIGHT));
+  json_exact(w, "jerk_weight", fit.jerk_weight);
   json_exact(w, "speed_epsilon_m_per_s",
-             or_default(fit.speed_epsilon_m_per_s, DEFAULT_SPEED_EPSILON_M_PER_S));
+             fit.speed_epsilon_m_per_s);
   json_integer(w, "max_iterations",
-               fit.max_iterations == 0 ? DEFAULT_MAX_ITERATIONS : fit.max_iterations);
-  json_exact(w, "max_solve_time_s", or_default(fit.max_solve_time_s, DEFAULT_MAX_SOLVE_TIME_S));
-  json_exact(w, "fps", or_default(c ? c->fps : 0.0, DEFAULT_FPS));
+               fit.max_iterations);
+  json_exact(w, "max_solve_time_s", fit.max_solve_time_s);
+  json_exact(w, "fps", intomo_clip_fps_resolve(c ? c->fps : 0.0));
   json_string(w, "feature", feature_name(contour.feature));
-  json_exact(w, "f0_min_hz", or_default(contour.f0_min_hz, DEFAULT_F0_MIN_HZ));
-  json_exact(w, "f0_max_hz", or_default(contour.f0_max_hz, DEFAULT_F0_MAX_HZ));
-  json_exact(w, "hop_s", or_default(contour.hop_s, DEFAULT_HOP_S));
-  json_exact(w, "yin_threshold", or_default(contour.yin_threshold, DEFAULT_YIN_THRESHOLD));
+  json_exact(w, "f0_min_hz", contour.f0_min_hz);
+  json_exact(w, "f0_max_hz", contour.f0_max_hz);
+  json_exact(w, "hop_s", contour.hop_s);
+  json_exact(w, "yin_threshold", contour.yin_threshold);
   json_exact(w, "floor_percentile",
-             or_default(contour.floor_percentile, DEFAULT_FLOOR_PERCENTILE));
+             contour.floor_percentile);
   json_string(w, "segments", mode);
   if (segment.segment_count > 0)
     json_integer(w, "segment_count", segment.segment_count);
   else
     json_null(w, "segment_count");
-  json_exact(w, "min_prominence", or_default(segment.min_prominence, DEFAULT_MIN_PROMINENCE));
+  json_exact(w, "min_prominence", segment.min_prominence);
   json_exact(w, "min_prominence_fraction",
-             or_default(segment.min_prominence_fraction, DEFAULT_MIN_PROMINENCE_FRACTION));
-  json_exact(w, "min_distance_s", or_default(segment.min_distance_s, DEFAULT_MIN_DISTANCE_S));
-  json_exact(w, "min_segment_s", or_default(segment.min_segment_s, DEFAULT_MIN_SEGMENT_S));
+             segment.min_prominence_fraction);
+  json_exact(w, "min_distance_s", segment.min_distance_s);
+  json_exact(w, "min_segment_s", segment.min_segment_s);
   json_close(w, '}');
 }
 

@@ -123,7 +123,8 @@ static int by_frame(const void *a, const void *b) {
   return (p->frame > q->frame) - (p->frame < q->frame);
 }
 
-static intomo_segment_options resolve_options(const intomo_segment_options *given) {
+void intomo_segment_options_resolve(const intomo_segment_options *given,
+                                    intomo_segment_options *out) {
   intomo_segment_options o;
   memset(&o, 0, sizeof o);
   if (given) o = *given;
@@ -131,7 +132,7 @@ static intomo_segment_options resolve_options(const intomo_segment_options *give
   if (o.min_prominence_fraction == 0.0) o.min_prominence_fraction = DEFAULT_MIN_PROMINENCE_FRACTION;
   if (o.min_distance_s == 0.0) o.min_distance_s = DEFAULT_MIN_DISTANCE_S;
   if (o.min_segment_s == 0.0) o.min_segment_s = DEFAULT_MIN_SEGMENT_S;
-  return o;
+  *out = o;
 }
 
 intomo_status intomo_segment_find(const intomo_contour *contour,
@@ -143,7 +144,8 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
       contour->active_first >= contour->active_last || contour->active_last >= contour->frame_count)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "segment: the contour has no active region of two frames or more");
-  intomo_segment_options o = resolve_options(options);
+  intomo_segment_options o;
+  intomo_segment_options_resolve(options, &o);
   if (o.segment_count < 0 || o.segment_count > MAX_SEGMENT_COUNT)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "--segments %d is outside 1 .. %d", o.segment_count, MAX_SEGMENT_COUNT);

@@ -71,6 +71,60 @@ cmp -s "$work/again.csv" "$work/again2.csv" && ok || bad "CSV not deterministic"
 "$cli" fit --help | grep -q -- "--target X,Y,Z" && ok || bad "fit --help"
 "$cli" --version | grep -Eq "^intomo [0-9]+\.[0-9]+\.[0-9]+$" && ok || bad "--version"
 
+# Multi-peak samples: one segment, and one speed bump, per accent (the
+# samples are named for their accent count).
+count_bumps() { # csv: local maxima of the speed column rising 10% of the peak above the valleys
+  awk -F, 'NR > 1 { v[++n] = $9; if ($9 > top) top = $9 }
+    END { bumps = 0; low = v[1]; rising = 0
+      for (i = 2; i <= n; i++) {
+        if (v[i] < low) low = v[i]
+        if (!rising && v[i] - low > 0.1 * top) { rising = 1; high = v[i] }
+        if (rising) { if (v[i] > high) high = v[i]
+          if (high - v[i] > 0.1 * top) { bumps++; rising = 0; low = v[i] } } }
+      if (rising) bumps++
+      print bumps }' "$1"
+}
+for pair in one-accent:1 two-accents:2 three-accents:3; do
+  name=${pair%%:*} accents=${pair##*:}
+  "$cli" fit "$src/samples/$name.wav" -o "$work/m.glb" --csv "$work/m.csv" --report "$work/m.json" -q
+  segs=$(grep -m1 '"segment_count"' "$work/m.json" | grep -o '[0-9]*' | tail -1)
+  fit_segs=$(awk '/"fit"/ { f = 1 } f && /"segment_count"/ { gsub(/[^0-9]/, ""); print; exit }' "$work/m.json")
+  [ "$fit_segs" = "$accents" ] && ok || bad "$name: $fit_segs segments, expected $accents"
+  bumps=$(count_bumps "$work/m.csv")
+  [ "$bumps" = "$accents" ] && ok || bad "$name: $bumps speed bumps, expected $accents"
+done
+# --segments 1 is the paper's single segment; --segments 2 on three accents keeps two.
+"$cli" fit "$src/samples/three-accents.wav" -o "$work/s1.glb" --csv "$work/s1.csv" --segments 1 -q && ok || bad "--segments 1"
+[ "$(count_bumps "$work/s1.csv")" = 1 ] && ok || bad "--segments 1 gave $(count_bumps "$work/s1.csv") bumps"
+"$cli" fit "$src/samples/three-accents.wav" -o "$work/s2.glb" --report "$work/s2.json" --segments 2 -q && ok || bad "--segments 2"
+grep -q '"segments": "count"' "$work/s2.json" && ok || bad "--segments 2 mode not in the report"
+# Via-points by hand.
+"$cli" fit "$wav" -o "$work/v.glb" --csv "$work/v.csv" --via 0.3,0.6 > "$work/v.out" && ok || bad "--via 0.3,0.6"
+grep -q "via-points at 0.300, 0.600 s" "$work/v.out" && ok || bad "--via summary: $(cat "$work/v.out")"
+# k: fixed and free.
+"$cli" fit "$wav" -o "$work/k.glb" --report "$work/k.json" --k 0.05 -q && ok || bad "--k 0.05"
+grep -q '"k_m_per_s": 0.05,' "$work/k.json" && ok || bad "--k 0.05 not used: $(grep k_m_per_s "$work/k.json")"
+"$cli" fit "$wav" -o "$work/kf.glb" --k free -q && ok || bad "--k free"
+# segment: a table, or JSON with one valley between each pair of peaks.
+"$cli" segment "$src/samples/three-accents.wav" > "$work/seg.txt" && ok || bad "segment"
+[ "$(grep -c '^peak' "$work/seg.txt")" = 3 ] && [ "$(grep -c '^valley' "$work/seg.txt")" = 2 ] && ok ||
+  bad "segment table: $(cat "$work/seg.txt")"
+"$cli" segment "$src/samples/three-accents.wav" --json > "$work/seg.json" && ok || bad "segment --json"
+node -e 'const j = JSON.parse(require("fs").readFileSync(process.argv[1]));
+  if (j.peaks.length !== 3 || j.valleys.length !== 2) process.exit(1);
+  for (let i = 0; i < 2; i++) if (!(j.peaks[i].time_s < j.valleys[i].time_s && j.valleys[i].time_s < j.peaks[i + 1].time_s)) process.exit(1);' \
+  "$work/seg.json" && ok || bad "segment --json: $(cat "$work/seg.json")"
+# Report and plot; deterministic outputs (the report's solve time aside).
+"$cli" fit "$src/samples/two-accents.wav" -o "$work/d1.glb" --csv "$work/d1.csv" --report "$work/d1.json" --plot "$work/d1.svg" -q
+"$cli" fit "$src/samples/two-accents.wav" -o "$work/d2.glb" --csv "$work/d2.csv" --report "$work/d2.json" --plot "$work/d2.svg" -q
+for ext in glb csv svg; do cmp -s "$work/d1.$ext" "$work/d2.$ext" && ok || bad "$ext not byte-identical"; done
+diff <(grep -v solve_time_s "$work/d1.json") <(grep -v solve_time_s "$work/d2.json") > /dev/null && ok || bad "report differs"
+node -e 'const j = JSON.parse(require("fs").readFileSync(process.argv[1]));
+  if (!(j.fit.r_squared > 0 && j.fit.segment_count === 2 && j.via_points.length === 1 && j.input.sample_rate_hz === 22050)) process.exit(1)' \
+  "$work/d1.json" && ok || bad "report content"
+[ "$(grep -c 'class="via"' "$work/d1.svg")" = 1 ] && [ "$(grep -c 'class="peak"' "$work/d1.svg")" = 2 ] && ok ||
+  bad "plot markers: $(grep -c 'class="via"' "$work/d1.svg") via, $(grep -c 'class="peak"' "$work/d1.svg") peaks"
+
 # Bad input: non-zero exit, one line naming the input and the reason, no output.
 expect_error() { # description pattern-in-message input-name-in-message -- args...
   local what=$1 pattern=$2 named=$3
@@ -106,6 +160,12 @@ expect_error "missing output dir" "cannot write" "$work/nodir/out.glb" -- fit "$
 cp "$wav" "$work/in.wav"
 expect_error "output is the input" "overwrite the input" "$work/in.wav" -- fit "$work/in.wav" -o "$work/out.glb" --csv "$work/in.wav"
 cmp -s "$wav" "$work/in.wav" && ok || bad "the input was changed"
+expect_error "--segments 0" "whole number" "--segments" -- fit "$wav" -o "$work/out.glb" --segments 0
+expect_error "--segments 5 on 3 accents" "only 3 peaks" "$src/samples/three-accents.wav" -- fit "$src/samples/three-accents.wav" -o "$work/out.glb" --segments 5
+expect_error "--via outside" "via-point" "$wav" -- fit "$wav" -o "$work/out.glb" --via 0.5,99
+expect_error "--via garbage" "T1,T2" "--via" -- fit "$wav" -o "$work/out.glb" --via 0.5,,1
+expect_error "--k garbage" "area, free" "--k" -- fit "$wav" -o "$work/out.glb" --k -3
+expect_error "plot in missing dir" "cannot write" "$work/nodir/out.svg" -- fit "$wav" -o "$work/out.glb" --plot "$work/nodir/out.svg" --report "$work/out.json"
 expect_error "unknown option" "unknown option" "--bogus" -- fit "$wav" -o "$work/out.glb" --bogus
 expect_error "unknown command" "unknown command" "frobnicate" -- frobnicate "$wav"
 

@@ -359,7 +359,7 @@ static void test_defaults(const fixture *f) {
   CHECK_CONTAINS(s, "\"f0_max_hz\": 800,");
   CHECK_CONTAINS(s, "\"hop_s\": 0.01,");
   CHECK_CONTAINS(s, "\"yin_threshold\": 0.15,");
-  CHECK_CONTAINS(s, "\"floor_percentile\": 5,");
+  CHECK_CONTAINS(s, "\"floor_percentile\": 2,");
   CHECK_CONTAINS(s, "\"segments\": \"auto\"");
   CHECK_CONTAINS(s, "\"segment_count\": null,");
   CHECK_CONTAINS(s, "\"min_prominence\": 1,");

@@ -22,7 +22,7 @@ typedef struct intomo_contour_options {
   double f0_min_hz;         /* lowest F0 searched; default 60 */
   double f0_max_hz;         /* highest F0 searched; default 800 */
   double yin_threshold;     /* YIN aperiodicity threshold; default 0.15 */
-  double floor_percentile;  /* percentile of voiced F0 taken as P = 0; default 5 */
+  double floor_percentile;  /* percentile of voiced F0 taken as P = 0; default 2 */
   intomo_feature feature;   /* default INTOMO_FEATURE_PITCH */
 } intomo_contour_options;
 
@@ -44,6 +44,11 @@ typedef struct intomo_contour {
   double floor_hz;      /* F0 that maps to P = 0 (pitch feature), else 0 */
   intomo_feature feature_kind;
 } intomo_contour;
+
+/* The options that analysis uses for `given` (NULL: all defaults): every
+ * zero field replaced by its default. */
+void intomo_contour_options_resolve(const intomo_contour_options *given,
+                                    intomo_contour_options *out);
 
 /* Analyses audio into *out. name is used only in messages. Fails with
  * INTOMO_ERR_NO_VOICE ("no voiced sound found in NAME") when fewer than

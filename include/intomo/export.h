@@ -32,6 +32,9 @@ typedef struct intomo_clip_options {
   const char *input_name;  /* written into the clip's extras; may be NULL */
 } intomo_clip_options;
 
+/* The key rate a clip uses for `fps` (0: the default, 60). */
+double intomo_clip_fps_resolve(double fps);
+
 /* The key times of a clip: 0, 1/fps, 2/fps, ... and exactly duration_s last
  * (a key closer than 1e-4 s before the end is dropped so times stay strictly
  * increasing after a float cast). *times_s is malloc'd (free()). */

@@ -66,6 +66,10 @@ typedef struct intomo_fit_segment {
   double peak_speed_m_per_s;
 } intomo_fit_segment;
 
+/* The options that the fit uses for `given` (NULL: all defaults); duration_s
+ * stays 0 when the active region's duration is to be used. */
+void intomo_fit_options_resolve(const intomo_fit_options *given, intomo_fit_options *out);
+
 /* What the fit did and how well the speed follows the voice. The segments
  * array belongs to the report (intomo_fit_report_destroy). */
 typedef struct intomo_fit_report {

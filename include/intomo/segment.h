@@ -57,6 +57,10 @@ typedef struct intomo_segmentation {
   double threshold;       /* the prominence threshold that was applied */
 } intomo_segmentation;
 
+/* The options that segmentation uses for `given` (NULL: all defaults). */
+void intomo_segment_options_resolve(const intomo_segment_options *given,
+                                    intomo_segment_options *out);
+
 /* Finds the peaks and valleys of the contour's active region. On success
  * *out owns its arrays; on failure it is zeroed and err says why (an
  * INTOMO_ERR_INVALID_ARGUMENT for --segments N when fewer than N peaks can
