@@ -2,7 +2,7 @@
 BUILD_DIR ?= build
 SANITIZE_DIR ?= build-sanitize
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
-DEMO_INPUT ?= samples/two-accents.wav
+DEMO_INPUT ?= samples/three-accents.wav
 DEMO_OUT ?= out
 
 .PHONY: all deps build demo check check-sanitize samples bench clean
@@ -20,10 +20,12 @@ build: deps $(BUILD_DIR)/CMakeCache.txt
 
 demo: build
 	@mkdir -p $(DEMO_OUT)
-	$(BUILD_DIR)/intomo fit $(DEMO_INPUT) -o $(DEMO_OUT)/demo.glb --csv $(DEMO_OUT)/demo.csv
+	$(BUILD_DIR)/intomo fit $(DEMO_INPUT) -o $(DEMO_OUT)/demo.glb --csv $(DEMO_OUT)/demo.csv \
+	  --plot $(DEMO_OUT)/demo.svg --report $(DEMO_OUT)/demo.json
 	@echo
 	@echo "The clip:    $(abspath $(DEMO_OUT)/demo.glb)  (open it in any glTF viewer or Blender)"
-	@echo "The motion:  $(abspath $(DEMO_OUT)/demo.csv)"
+	@echo "The plot:    $(abspath $(DEMO_OUT)/demo.svg)  (open it in a web browser)"
+	@echo "The motion:  $(abspath $(DEMO_OUT)/demo.csv), the report: $(abspath $(DEMO_OUT)/demo.json)"
 
 check: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
