@@ -35,6 +35,7 @@ add_library(intomo STATIC
   src/status.c
   src/decode.c
   src/contour.c
+  src/pitch.c
   src/segment.c
   src/trajectory.c
   src/fit.c

@@ -27,6 +27,7 @@
 #define PROGRAM "synth-voice"
 #define MAX_ACCENTS 64
 #define MAX_FORMANTS 5
+#define MAX_GAPS 16
 
 static const double PI = 3.14159265358979323846;
 static const double TRUTH_STEP_S = 0.01;
@@ -38,6 +39,11 @@ typedef struct accent {
   double height_st;   /* semitones added at the centre (may be negative) */
   double width_s;     /* full width at half height */
 } accent;
+
+typedef struct gap {
+  double start_s;     /* seconds from the voiced onset */
+  double width_s;     /* length of the silence */
+} gap;
 
 typedef struct vowel {
   char name;
@@ -81,6 +87,8 @@ typedef struct options {
   accent_shape shape;
   accent accents[MAX_ACCENTS];
   int accent_count;
+  gap gaps[MAX_GAPS];
+  int gap_count;
 } options;
 
 static void usage(FILE *stream) {
@@ -105,6 +113,12 @@ static void usage(FILE *stream) {
       "                         the voiced onset, W seconds full width at half height;\n"
       "                         repeatable, H may be negative\n"
       "  --accent-shape NAME    gauss (default) or cosine (raised cosine, support 2W)\n"
+      "  --gap T:W              silence the voice for W seconds from T seconds after\n"
+      "                         the voiced onset (an unvoiced gap between phrases;\n"
+      "                         the --ramp fades lie inside the voice on both\n"
+      "                         sides; the F0 track runs on underneath); repeatable;\n"
+      "                         the noise of --noise-snr-db fills it, and the voice\n"
+      "                         power for the SNR then leaves the gaps out\n"
       "  --vowel V              a, u (default), i or o\n"
       "  --tilt X               source spectral tilt, harmonic h has amplitude 1/h^X\n"
       "                         (default 1.2)\n"
@@ -327,7 +341,7 @@ static void parse_options(int argc, char **argv, options *o) {
         "-o", "--out", "--format", "--sample-format", "--rate", "--duration", "--pad",
         "--pad-before", "--pad-after", "--base-hz", "--end-hz", "--accent",
         "--accent-shape", "--vowel", "--tilt", "--ramp", "--peak", "--noise-snr-db",
-        "--seed", "--f0-out", "--f0-in"};
+        "--seed", "--f0-out", "--f0-in", "--gap"};
     int is_known = 0;
     for (size_t k = 0; k < sizeof known / sizeof known[0]; k++)
       if (!strcmp(name, known[k])) is_known = 1;
@@ -397,6 +411,20 @@ static void parse_options(int argc, char **argv, options *o) {
       o->f0_out_path = value;
     } else if (!strcmp(name, "--f0-in")) {
       o->f0_in_path = value;
+    } else if (!strcmp(name, "--gap")) {
+      if (o->gap_count == MAX_GAPS) fail("at most %d gaps", MAX_GAPS);
+      gap *g = &o->gaps[o->gap_count++];
+      char *end = NULL;
+      errno = 0;
+      g->start_s = strtod(value, &end);
+      if (end == value || *end != ':' || errno == ERANGE)
+        fail("--gap: expected T:W, got '%s'", value);
+      const char *rest = end + 1;
+      g->width_s = strtod(rest, &end);
+      if (end == rest || *end != '\0' || errno == ERANGE)
+        fail("--gap: expected T:W, got '%s'", value);
+      if (!(g->start_s > 0.0) || !(g->width_s > 0.0))
+        fail("--gap: T and W must be > 0, got '%s'", value);
     }
   }
   if (!o->out_path) fail("no output file given (-o OUT.wav; see --help)");
@@ -415,6 +443,19 @@ static void parse_options(int argc, char **argv, options *o) {
     fail("--pad must be in [0, 3600] seconds");
   if (!(o->base_hz > 0.0)) fail("--base-hz must be > 0");
   if (!(o->ramp_s >= 0.0)) fail("--ramp must be >= 0");
+  for (int i = 0; i < o->gap_count; i++) {
+    const gap *g = &o->gaps[i];
+    if (!(g->start_s - o->ramp_s > 0.0 &&
+          g->start_s + g->width_s + o->ramp_s < o->duration_s))
+      fail("--gap %g:%g: the gap and its fades must lie inside the voice (0, %g s)",
+           g->start_s, g->width_s, o->duration_s);
+    for (int j = 0; j < i; j++) {
+      const gap *h = &o->gaps[j];
+      if (g->start_s - o->ramp_s < h->start_s + h->width_s + o->ramp_s &&
+          h->start_s - o->ramp_s < g->start_s + g->width_s + o->ramp_s)
+        fail("--gap: gaps (with their fades) must not overlap");
+    }
+  }
   if (!(o->tilt >= 0.0 && o->tilt <= 4.0)) fail("--tilt must be in [0, 4]");
   if (!(o->peak > 0.0 && o->peak <= 1.0)) fail("--peak must be in (0, 1]");
   if (o->has_noise && !(o->noise_snr_db >= -40.0 && o->noise_snr_db <= 200.0))
@@ -480,12 +521,32 @@ static double gaussian(uint64_t *state) {
   return sqrt(-2.0 * log(u1)) * cos(2.0 * PI * u2);
 }
 
+/* 1 outside the --gap silences, 0 inside, raised-cosine fades of --ramp
+ * seconds before and after each one. */
+static int in_gap(const options *o, double t) {
+  for (int i = 0; i < o->gap_count; i++)
+    if (t > o->gaps[i].start_s && t < o->gaps[i].start_s + o->gaps[i].width_s) return 1;
+  return 0;
+}
+
+static double gap_envelope_at(const options *o, double t) {
+  double e = 1.0, ramp = o->ramp_s;
+  for (int i = 0; i < o->gap_count; i++) {
+    double g0 = o->gaps[i].start_s, g1 = g0 + o->gaps[i].width_s;
+    if (t > g0 && t < g1) return 0.0;
+    if (ramp > 0.0 && t > g0 - ramp && t <= g0) e *= 0.5 * (1.0 - cos(PI * (g0 - t) / ramp));
+    if (ramp > 0.0 && t >= g1 && t < g1 + ramp) e *= 0.5 * (1.0 - cos(PI * (t - g1) / ramp));
+  }
+  return e;
+}
+
 static double envelope_at(const options *o, double t) {
   double ramp = o->ramp_s;
   if (ramp > 0.5 * o->duration_s) ramp = 0.5 * o->duration_s;
   if (ramp <= 0.0) return 1.0;
   if (t < ramp) return 0.5 * (1.0 - cos(PI * t / ramp));
   if (t > o->duration_s - ramp) return 0.5 * (1.0 - cos(PI * (o->duration_s - t) / ramp));
+  if (o->gap_count > 0) return gap_envelope_at(o, t);
   return 1.0;
 }
 
@@ -716,7 +777,7 @@ static void write_truth(const options *o, double total_s) {
       double local = t - voice_start;
       if (local < 0.0) local = 0.0;
       if (local > o->duration_s) local = o->duration_s;
-      f0 = f0_at(o, local);
+      f0 = in_gap(o, local) ? 0.0 : f0_at(o, local);
     }
     fprintf(stream, "%.2f,%.4f\n", t, f0);
   }
@@ -750,11 +811,14 @@ int main(int argc, char **argv) {
   synthesise_voice(&o, samples + before, voiced);
 
   double voice_power = 0.0;
+  size_t power_count = 0;
   for (size_t n = 0; n < voiced; n++) {
     samples[before + n] = (float)(samples[before + n] * o.peak);
+    if (o.gap_count > 0 && in_gap(&o, (double)n / rate)) continue;
     voice_power += (double)samples[before + n] * samples[before + n];
+    power_count++;
   }
-  voice_power /= (double)voiced;
+  voice_power /= (double)power_count;
 
   if (o.has_noise) {
     uint64_t state = o.seed;

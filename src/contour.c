@@ -12,16 +12,18 @@
  */
 #include "intomo/contour.h"
 
-#include <kiss_fftr.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "pitch.h"
 
 static const double DEFAULT_HOP_S = 0.010;
 static const double DEFAULT_F0_MIN_HZ = 60.0;
 static const double DEFAULT_F0_MAX_HZ = 800.0;
 static const double DEFAULT_YIN_THRESHOLD = 0.15;
 static const double DEFAULT_FLOOR_PERCENTILE = 2.0;
+static const double DEFAULT_MAX_GAP_S = 0.30;
 static const double SILENCE_BELOW_PEAK_DB = 45.0; /* frames this far below the loudest are silent */
 static const double SILENCE_ABSOLUTE_DB = -70.0;
 static const double MIN_VOICED_RUN_S = 0.100;   /* "no voiced sound" below this */
@@ -90,123 +92,6 @@ intomo_status intomo_contour_from_feature(const double *feature, size_t frame_co
   out->active_last = frame_count - 1;
   out->feature_kind = INTOMO_FEATURE_PITCH;
   return INTOMO_OK;
-}
-
-/* --- YIN ----------------------------------------------------------------- */
-
-typedef struct yin_state {
-  size_t window;      /* integration length W, samples */
-  size_t lag_min, lag_max;
-  size_t frame_length; /* W + lag_max */
-  size_t fft_size;
-  kiss_fftr_cfg forward, inverse;
-  float *a, *b, *corr;
-  kiss_fft_cpx *spectrum_a, *spectrum_b;
-  double *energy_prefix; /* prefix sums of b^2 */
-  double *cmnd;          /* normalised difference, lag_max + 1 */
-} yin_state;
-
-static void yin_destroy(yin_state *y) {
-  kiss_fftr_free(y->forward);
-  kiss_fftr_free(y->inverse);
-  free(y->a);
-  free(y->b);
-  free(y->corr);
-  free(y->spectrum_a);
-  free(y->spectrum_b);
-  free(y->energy_prefix);
-  free(y->cmnd);
-  memset(y, 0, sizeof *y);
-}
-
-static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, double f0_max_hz) {
-  memset(y, 0, sizeof *y);
-  y->lag_min = (size_t)floor(sample_rate_hz / f0_max_hz);
-  if (y->lag_min < 2) y->lag_min = 2;
-  y->lag_max = (size_t)ceil(sample_rate_hz / f0_min_hz) + 1;
-  y->window = y->lag_max;
-  y->frame_length = y->window + y->lag_max + 1;
-  y->fft_size = 2;
-  while (y->fft_size < y->frame_length) y->fft_size *= 2;
-  y->forward = kiss_fftr_alloc((int)y->fft_size, 0, NULL, NULL);
-  y->inverse = kiss_fftr_alloc((int)y->fft_size, 1, NULL, NULL);
-  y->a = calloc(y->fft_size, sizeof(float));
-  y->b = calloc(y->fft_size, sizeof(float));
-  y->corr = calloc(y->fft_size, sizeof(float));
-  y->spectrum_a = calloc(y->fft_size / 2 + 1, sizeof(kiss_fft_cpx));
-  y->spectrum_b = calloc(y->fft_size / 2 + 1, sizeof(kiss_fft_cpx));
-  y->energy_prefix = calloc(y->frame_length + 1, sizeof(double));
-  y->cmnd = calloc(y->lag_max + 2, sizeof(double));
-  if (!y->forward || !y->inverse || !y->a || !y->b || !y->corr || !y->spectrum_a ||
-      !y->spectrum_b || !y->energy_prefix || !y->cmnd) {
-    yin_destroy(y);
-    return 0;
-  }
-  return 1;
-}
-
-/* Fills y->b with the frame starting at sample `start` (zeros outside). */
-static void yin_load_frame(yin_state *y, const float *samples, size_t count, long long start) {
-  memset(y->b, 0, sizeof(float) * y->fft_size);
-  for (size_t j = 0; j < y->frame_length; j++) {
-    long long i = start + (long long)j;
-    if (i >= 0 && (size_t)i < count) y->b[j] = samples[i];
-  }
-}
-
-/* Runs YIN on the loaded frame. Returns the aperiodicity (minimum of the
- * normalised difference) and writes the F0 estimate. */
-static double yin_estimate(yin_state *y, double sample_rate_hz, double threshold, double *f0_hz) {
-  const size_t W = y->window;
-  memset(y->a, 0, sizeof(float) * y->fft_size);
-  memcpy(y->a, y->b, sizeof(float) * W);
-  kiss_fftr(y->forward, y->a, y->spectrum_a);
-  kiss_fftr(y->forward, y->b, y->spectrum_b);
-  for (size_t k = 0; k <= y->fft_size / 2; k++) {
-    kiss_fft_cpx pa = y->spectrum_a[k], pb = y->spectrum_b[k];
-    /* conj(A) * B: correlation r(tau) = sum_j a_j b_{j+tau} */
-    kiss_fft_cpx product = {pa.r * pb.r + pa.i * pb.i, pa.r * pb.i - pa.i * pb.r};
-    y->spectrum_a[k] = product;
-  }
-  kiss_fftri(y->inverse, y->spectrum_a, y->corr);
-  const double scale = 1.0 / (double)y->fft_size;
-  y->energy_prefix[0] = 0.0;
-  for (size_t j = 0; j < y->frame_length; j++)
-    y->energy_prefix[j + 1] = y->energy_prefix[j] + (double)y->b[j] * y->b[j];
-  const double energy0 = y->energy_prefix[W];
-  double running = 0.0;
-  y->cmnd[0] = 1.0;
-  for (size_t tau = 1; tau <= y->lag_max; tau++) {
-    double energy_tau = y->energy_prefix[tau + W] - y->energy_prefix[tau];
-    double d = energy0 + energy_tau - 2.0 * y->corr[tau] * scale;
-    if (d < 0.0) d = 0.0;
-    running += d;
-    y->cmnd[tau] = running > 0.0 ? d * (double)tau / running : 1.0;
-  }
-  /* First dip below the threshold, followed down to its local minimum. */
-  size_t best = 0;
-  for (size_t tau = y->lag_min; tau < y->lag_max; tau++) {
-    if (y->cmnd[tau] < threshold) {
-      while (tau + 1 < y->lag_max && y->cmnd[tau + 1] < y->cmnd[tau]) tau++;
-      best = tau;
-      break;
-    }
-  }
-  if (best == 0) { /* no dip: the global minimum, reported as aperiodic */
-    best = y->lag_min;
-    for (size_t tau = y->lag_min; tau < y->lag_max; tau++)
-      if (y->cmnd[tau] < y->cmnd[best]) best = tau;
-  }
-  double shift = 0.0;
-  if (best > y->lag_min && best + 1 <= y->lag_max) {
-    double l = y->cmnd[best - 1], c = y->cmnd[best], r = y->cmnd[best + 1];
-    double denominator = l - 2.0 * c + r;
-    if (denominator > 0.0) shift = 0.5 * (l - r) / denominator;
-    if (shift > 0.5) shift = 0.5;
-    if (shift < -0.5) shift = -0.5;
-  }
-  *f0_hz = sample_rate_hz / ((double)best + shift);
-  return y->cmnd[best];
 }
 
 /* --- helpers ------------------------------------------------------------- */
@@ -288,6 +173,10 @@ static intomo_status check_options(const intomo_contour_options *o, double sampl
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "%s: floor percentile %g is outside 0 .. 50", name,
                             o->floor_percentile);
+  if (!(o->max_gap_s >= o->hop_s && o->max_gap_s <= 10.0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%s: longest bridged gap %g s is outside one hop .. 10 s", name,
+                            o->max_gap_s);
   if (o->feature != INTOMO_FEATURE_PITCH && o->feature != INTOMO_FEATURE_LOUDNESS)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "%s: unknown feature %d", name,
                             (int)o->feature);
@@ -304,61 +193,35 @@ void intomo_contour_options_resolve(const intomo_contour_options *given,
   if (o.f0_max_hz == 0.0) o.f0_max_hz = DEFAULT_F0_MAX_HZ;
   if (o.yin_threshold == 0.0) o.yin_threshold = DEFAULT_YIN_THRESHOLD;
   if (o.floor_percentile == 0.0) o.floor_percentile = DEFAULT_FLOOR_PERCENTILE;
+  if (o.max_gap_s == 0.0) o.max_gap_s = DEFAULT_MAX_GAP_S;
   *out = o;
-}
-
-/* Frame-by-frame F0, aperiodicity and level. */
-static intomo_status track_frames(const intomo_audio *audio, const intomo_contour_options *o,
-                                  intomo_contour *c, double *aperiodicity,
-                                  intomo_error *err) {
-  yin_state y;
-  if (!yin_create(&y, audio->sample_rate_hz, o->f0_min_hz, o->f0_max_hz))
-    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch tracker");
-  const double rate = audio->sample_rate_hz;
-  /* The products x_j x_{j+tau} of lag tau span W + tau samples from the frame
-   * start: place the frame so that this span is centred on the frame time for
-   * the lag of the previous periodic frame (the longest lag otherwise), so F0
-   * is not read early on rising and falling pitch. */
-  double lag_guess = (double)y.lag_max;
-  const size_t level_half = (size_t)ceil(fmax(o->hop_s, 0.5 * (double)y.window / rate) * rate);
-  for (size_t i = 0; i < c->frame_count; i++) {
-    c->time_s[i] = (double)i * o->hop_s;
-    long long centre = llround(c->time_s[i] * rate);
-    long long start = centre - llround(0.5 * ((double)y.window + lag_guess));
-    yin_load_frame(&y, audio->samples, audio->frame_count, start);
-    double f0 = 0.0;
-    aperiodicity[i] = yin_estimate(&y, rate, o->yin_threshold, &f0);
-    c->f0_hz[i] = f0;
-    lag_guess = aperiodicity[i] < o->yin_threshold ? rate / f0 : (double)y.lag_max;
-    double sum = 0.0;
-    size_t n = 0;
-    for (long long k = centre - (long long)level_half; k <= centre + (long long)level_half; k++) {
-      if (k >= 0 && (size_t)k < audio->frame_count) sum += (double)audio->samples[k] * audio->samples[k];
-      n++;
-    }
-    double rms = sqrt(sum / (double)n);
-    double db = rms > 0.0 ? 20.0 * log10(rms) : LOUDNESS_FLOOR_DB;
-    c->loudness_db[i] = db < LOUDNESS_FLOOR_DB ? LOUDNESS_FLOOR_DB : db;
-  }
-  yin_destroy(&y);
-  return INTOMO_OK;
 }
 
 /* A frame's analysis window reaches about half a window either side of it,
  * so the frames at the voice's onset and offset see the voice only in part
- * and seldom pass the periodicity threshold: the motion would start late and
- * end early. Up to EDGE_FRAMES frames beyond an end of the voice join it when
- * they are above the level gate, loosely periodic (aperiodicity below
- * EDGE_APERIODICITY) and within EDGE_SEMITONES of the voiced frame next to
- * them. Returns the new end frame. */
-static size_t extend_edge(intomo_contour *c, const double *aperiodicity, unsigned char *voiced,
-                          double gate_db, size_t edge, int step, size_t frame_count) {
+ * and seldom win the path: the motion would start late and end early. Up to
+ * EDGE_FRAMES frames beyond an end of the voice join it when they are above
+ * the level gate and have a loosely periodic candidate (aperiodicity below
+ * EDGE_APERIODICITY) within EDGE_SEMITONES of the voiced frame next to them.
+ * Returns the new end frame. */
+static size_t extend_edge(intomo_contour *c, const intomo_pitch_track *t, unsigned char *voiced,
+                          size_t edge, int step) {
   for (int k = 0; k < EDGE_FRAMES; k++) {
-    if ((step < 0 && edge == 0) || (step > 0 && edge + 1 >= frame_count)) break;
+    if ((step < 0 && edge == 0) || (step > 0 && edge + 1 >= t->frame_count)) break;
     size_t next = step < 0 ? edge - 1 : edge + 1;
-    if (!(c->loudness_db[next] > gate_db && aperiodicity[next] < EDGE_APERIODICITY &&
-          fabs(12.0 * log2(c->f0_hz[next] / c->f0_hz[edge])) < EDGE_SEMITONES))
-      break;
+    if (!(t->level_db[next] > t->gate_db)) break;
+    const intomo_pitch_candidate *cand = t->candidates + next * INTOMO_PITCH_MAX_CANDIDATES;
+    double closest = EDGE_SEMITONES;
+    size_t chosen = t->candidate_count[next];
+    for (size_t a = 0; a < t->candidate_count[next]; a++) {
+      double distance = fabs(12.0 * log2(cand[a].f0_hz / c->f0_hz[edge]));
+      if (cand[a].aperiodicity < EDGE_APERIODICITY && distance < closest) {
+        closest = distance;
+        chosen = a;
+      }
+    }
+    if (chosen == t->candidate_count[next]) break;
+    c->f0_hz[next] = cand[chosen].f0_hz;
     voiced[next] = 1;
     edge = next;
   }
@@ -376,6 +239,27 @@ static void bridge_gaps(double *values, const unsigned char *known, size_t first
     }
     previous = i;
   }
+}
+
+/* The active region: the voiced stretch (voiced frames joined across gaps of
+ * at most max_gap frames) that lasts longest, or, for the whole span, the
+ * first to the last voiced frame. */
+static void active_region(const unsigned char *voiced, size_t n, size_t max_gap, int whole_span,
+                          size_t *first, size_t *last) {
+  size_t i = 0;
+  while (!voiced[i]) i++;
+  size_t best_first = i, best_last = i, start = i, end = i;
+  for (i = i + 1; i < n; i++) {
+    if (!voiced[i]) continue;
+    if (i - end - 1 > max_gap && !whole_span) start = i; /* a new stretch */
+    end = i;
+    if (end - start > best_last - best_first) {
+      best_first = start;
+      best_last = end;
+    }
+  }
+  *first = best_first;
+  *last = best_last;
 }
 
 intomo_status intomo_contour_analyse(const intomo_audio *audio,
@@ -397,30 +281,35 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
     return intomo_error_set(err, INTOMO_ERR_NO_VOICE,
                             "no voiced sound found in %s: the audio lasts only %.0f ms", name,
                             duration_s * 1000.0);
-  status = contour_alloc(frame_count, out, err);
+  intomo_pitch_settings settings = {o.hop_s, o.f0_min_hz, o.f0_max_hz, o.yin_threshold,
+                                    SILENCE_BELOW_PEAK_DB, SILENCE_ABSOLUTE_DB};
+  intomo_pitch_track track;
+  status = intomo_pitch_run(audio->samples, audio->frame_count, audio->sample_rate_hz, &settings,
+                            frame_count, &track, err);
   if (status != INTOMO_OK) return status;
+  status = contour_alloc(frame_count, out, err);
+  if (status != INTOMO_OK) {
+    intomo_pitch_destroy(&track);
+    return status;
+  }
   out->hop_s = o.hop_s;
   out->feature_kind = o.feature;
 
-  double *aperiodicity = calloc(frame_count, sizeof(double));
   double *scratch = calloc(frame_count, sizeof(double));
   double *scratch2 = calloc(frame_count, sizeof(double));
-  unsigned char *voiced = calloc(frame_count, 1);
-  if (!aperiodicity || !scratch || !scratch2 || !voiced) {
+  unsigned char *voiced = track.voiced;
+  if (!scratch || !scratch2) {
     status = intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", name);
     goto done;
   }
-  status = track_frames(audio, &o, out, aperiodicity, err);
-  if (status != INTOMO_OK) goto done;
-
-  double peak_db = LOUDNESS_FLOOR_DB;
-  for (size_t i = 0; i < frame_count; i++) peak_db = fmax(peak_db, out->loudness_db[i]);
-  const double gate_db = fmax(peak_db - SILENCE_BELOW_PEAK_DB, SILENCE_ABSOLUTE_DB);
   for (size_t i = 0; i < frame_count; i++) {
-    double prob = 1.0 - aperiodicity[i];
+    out->time_s[i] = (double)i * o.hop_s;
+    out->f0_hz[i] = track.f0_hz[i];
+    out->loudness_db[i] = track.level_db[i];
+    double prob = 1.0 - track.aperiodicity[i];
     out->voiced_prob[i] = prob < 0.0 ? 0.0 : prob > 1.0 ? 1.0 : prob;
-    voiced[i] = aperiodicity[i] < o.yin_threshold && out->loudness_db[i] > gate_db &&
-                out->f0_hz[i] >= o.f0_min_hz * 0.97 && out->f0_hz[i] <= o.f0_max_hz * 1.03;
+    if (voiced[i] && !(track.f0_hz[i] >= o.f0_min_hz * 0.97 && track.f0_hz[i] <= o.f0_max_hz * 1.03))
+      voiced[i] = 0;
   }
   remove_short_runs(voiced, frame_count, 0, MAX_CLOSED_GAP_FRAMES + 1, 1);
   remove_short_runs(voiced, frame_count, 1, MIN_ISLAND_FRAMES, 0);
@@ -433,11 +322,11 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
   }
   median_smooth_voiced(out->f0_hz, voiced, frame_count, F0_MEDIAN_FRAMES / 2, scratch, scratch2);
 
-  size_t first = 0, last = frame_count - 1;
-  while (!voiced[first]) first++;
-  while (!voiced[last]) last--;
-  first = extend_edge(out, aperiodicity, voiced, gate_db, first, -1, frame_count);
-  last = extend_edge(out, aperiodicity, voiced, gate_db, last, +1, frame_count);
+  size_t first, last;
+  active_region(voiced, frame_count, (size_t)llround(o.max_gap_s / o.hop_s), o.whole_span, &first,
+                &last);
+  first = extend_edge(out, &track, voiced, first, -1);
+  last = extend_edge(out, &track, voiced, last, +1);
   out->active_first = first;
   out->active_last = last;
 
@@ -476,10 +365,9 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
     goto done;
   }
 done:
-  free(aperiodicity);
   free(scratch);
   free(scratch2);
-  free(voiced);
+  intomo_pitch_destroy(&track);
   if (status != INTOMO_OK) intomo_contour_destroy(out);
   return status;
 }

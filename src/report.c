@@ -338,8 +338,9 @@ static void write_options(json_writer *w, const intomo_report_context *c,
   json_exact(w, "f0_max_hz", contour.f0_max_hz);
   json_exact(w, "hop_s", contour.hop_s);
   json_exact(w, "yin_threshold", contour.yin_threshold);
-  json_exact(w, "floor_percentile",
-             contour.floor_percentile);
+  json_exact(w, "floor_percentile", contour.floor_percentile);
+  json_exact(w, "max_gap_s", contour.max_gap_s);
+  json_string(w, "span", contour.whole_span ? "whole" : "longest");
   json_string(w, "segments", mode);
   if (segment.segment_count > 0)
     json_integer(w, "segment_count", segment.segment_count);

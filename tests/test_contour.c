@@ -176,7 +176,83 @@ static void test_options_and_from_feature(void) {
   intomo_contour_destroy(NULL);
 }
 
+/* Two glides separated by a pause: a short pause is bridged, a long one
+ * splits the voice and the motion follows the longer stretch (or the whole
+ * span when asked). */
+static void test_gaps(void) {
+  const double rate = 16000.0;
+  const double pauses[2] = {0.15, 0.5};
+  for (int k = 0; k < 2; k++) {
+    intomo_audio first, second;
+    make_tone(&first, rate, 180.0, 240.0, 0.5, 0.1);   /* 0.1 .. 0.6 s */
+    make_tone(&second, rate, 200.0, 150.0, 0.8, 0.0);  /* 0.8 s */
+    size_t gap = (size_t)(pauses[k] * rate);
+    intomo_audio both = first;
+    both.frame_count = first.frame_count + gap + second.frame_count;
+    both.samples = calloc(both.frame_count, sizeof(float));
+    memcpy(both.samples, first.samples, first.frame_count * sizeof(float));
+    memcpy(both.samples + first.frame_count + gap, second.samples,
+           second.frame_count * sizeof(float));
+    const double second_start = (double)(first.frame_count + gap) / rate;
+    intomo_contour c;
+    intomo_error err;
+    CHECK_STATUS(intomo_contour_analyse(&both, NULL, "pause.wav", &c, &err), INTOMO_OK);
+    if (c.frame_count) {
+      if (k == 0) { /* bridged: one region from the first onset to the end */
+        CHECK_NEAR(c.time_s[c.active_first], 0.1, 0.03);
+        CHECK_NEAR(c.time_s[c.active_last], second_start + 0.8, 0.03);
+        size_t mid = (size_t)llround((0.7 + 0.5 * pauses[k]) / c.hop_s);
+        CHECK(c.f0_hz[mid] == 0.0 && c.weight[mid] > 0.0 && c.weight[mid] < 1.0);
+      } else { /* split: the longer (second) stretch */
+        CHECK_NEAR(c.time_s[c.active_first], second_start, 0.03);
+        CHECK_NEAR(c.time_s[c.active_last], second_start + 0.8, 0.03);
+      }
+    }
+    intomo_contour_destroy(&c);
+    intomo_contour_options o = {0};
+    o.whole_span = 1;
+    CHECK_STATUS(intomo_contour_analyse(&both, &o, "pause.wav", &c, &err), INTOMO_OK);
+    if (c.frame_count) {
+      CHECK_NEAR(c.time_s[c.active_first], 0.1, 0.03);
+      CHECK_NEAR(c.time_s[c.active_last], second_start + 0.8, 0.03);
+    }
+    intomo_contour_destroy(&c);
+    free(both.samples);
+    intomo_audio_destroy(&first);
+    intomo_audio_destroy(&second);
+  }
+}
+
+/* A DC offset and hard clipping do not throw the tracker off. */
+static void test_dc_and_clipping(void) {
+  for (int k = 0; k < 2; k++) {
+    intomo_audio a;
+    make_tone(&a, 22050.0, 150.0, 220.0, 1.0, 0.2);
+    for (size_t i = 0; i < a.frame_count; i++) {
+      if (k == 0) a.samples[i] += 0.4f;
+      else a.samples[i] = a.samples[i] > 0.08f ? 0.08f : a.samples[i] < -0.08f ? -0.08f : a.samples[i];
+    }
+    intomo_contour c;
+    CHECK_STATUS(intomo_contour_analyse(&a, NULL, k ? "clipped.wav" : "dc.wav", &c, NULL), INTOMO_OK);
+    size_t good = 0, total = 0;
+    for (size_t i = 0; i < c.frame_count; i++) {
+      double t = c.time_s[i];
+      if (t < 0.25 || t > 1.15) continue;
+      total++;
+      double truth = truth_f0(t, 150.0, 220.0, 1.0, 0.2);
+      if (c.f0_hz[i] > 0.0 && fabs(c.f0_hz[i] / truth - 1.0) < 0.03) good++;
+    }
+    if (total == 0 || good < 0.95 * total)
+      fprintf(stderr, "%s: %zu of %zu frames within 3%%\n", k ? "clipped" : "dc", good, total);
+    CHECK(total > 0 && good >= 0.95 * total);
+    intomo_contour_destroy(&c);
+    intomo_audio_destroy(&a);
+  }
+}
+
 int main(void) {
+  test_gaps();
+  test_dc_and_clipping();
   test_glides();
   test_no_voice();
   test_options_and_from_feature();

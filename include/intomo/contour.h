@@ -21,9 +21,16 @@ typedef struct intomo_contour_options {
   double hop_s;             /* frame hop; default 0.010 */
   double f0_min_hz;         /* lowest F0 searched; default 60 */
   double f0_max_hz;         /* highest F0 searched; default 800 */
-  double yin_threshold;     /* YIN aperiodicity threshold; default 0.15 */
+  double yin_threshold;     /* aperiodicity at which a frame is as likely
+                               voiced as not (before path costs); default 0.15 */
   double floor_percentile;  /* percentile of voiced F0 taken as P = 0; default 2 */
   intomo_feature feature;   /* default INTOMO_FEATURE_PITCH */
+  double max_gap_s;         /* unvoiced gaps up to this long are bridged; a
+                               longer one splits the voice into stretches;
+                               default 0.30 */
+  int whole_span;           /* 0: the motion follows the longest stretch;
+                               1: the whole span, first to last voiced frame,
+                               every gap bridged */
 } intomo_contour_options;
 
 /* A contour on a fixed hop. Plain data: all arrays have frame_count entries,

@@ -49,6 +49,11 @@ static const char USAGE[] =
     "                         above the voice's low pitch)\n"
     "  --f0-min HZ, --f0-max HZ  pitch search range (default 60 .. 800)\n"
     "  --hop S                frame hop in seconds (default 0.01)\n"
+    "  --max-gap S            unvoiced gaps up to S seconds are bridged (default 0.3);\n"
+    "                         a longer pause splits the voice, and the motion follows\n"
+    "                         the longest stretch ...\n"
+    "  --whole-span           ... or, with this, everything from the first to the last\n"
+    "                         voiced frame\n"
     "\n"
     "segment options (fit and segment):\n"
     "  --min-prominence X     a peak must rise X semitones (dB for loudness) above\n"
@@ -150,7 +155,7 @@ static int is_value_option(const char *arg) {
   static const char *const names[] = {
       "-o", "--output", "--csv", "--report", "--plot", "--start", "--target",
       "--start-velocity", "--feature", "--duration", "--fps", "--jerk-weight", "--f0-min",
-      "--f0-max", "--hop", "--segments", "--via", "--k", "--min-prominence",
+      "--f0-max", "--hop", "--max-gap", "--segments", "--via", "--k", "--min-prominence",
       "--min-prominence-fraction", "--min-distance", "--min-segment"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
@@ -177,6 +182,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       takes_value = 0;
     } else if (strcmp(arg, "--free-end") == 0) {
       o->fit.end_condition = INTOMO_END_FREE;
+      takes_value = 0;
+    } else if (strcmp(arg, "--whole-span") == 0) {
+      o->contour.whole_span = 1;
       takes_value = 0;
     } else if (strcmp(arg, "--json") == 0) {
       o->json = 1;
@@ -253,6 +261,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     } else if (strcmp(arg, "--hop") == 0) {
       if (!(number > 0.0)) return fail("--hop %s: must be greater than 0%s", value, "");
       o->contour.hop_s = number;
+    } else if (strcmp(arg, "--max-gap") == 0) {
+      if (!(number > 0.0)) return fail("--max-gap %s: must be greater than 0%s", value, "");
+      o->contour.max_gap_s = number;
     } else if (strcmp(arg, "--min-prominence") == 0) {
       if (!(number > 0.0)) return fail("--min-prominence %s: must be greater than 0%s", value, "");
       o->segment.min_prominence = number;

@@ -1,0 +1,302 @@
+/* intomo — the F0 tracker: YIN candidates and a Viterbi voicing path. */
+#include "pitch.h"
+
+#include <kiss_fftr.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Candidates: dips of the normalised difference below this are kept. */
+static const double CANDIDATE_CEILING = 0.6;
+/* Path costs, on the scale of the normalised difference (0 = periodic), per
+ * 10 ms of hop: a candidate costs its aperiodicity plus OCTAVE_COST per octave
+ * below the frame's highest candidate (so that of equally good dips at a period and its
+ * multiples, the shortest wins, as YIN's first-dip rule does; measured from
+ * the frame's highest candidate, so that the voicing decision compares
+ * aperiodicity alone with the threshold); moving between
+ * voiced frames costs OCTAVE_JUMP_COST per octave of change; switching between
+ * voiced and unvoiced costs VOICING_SWITCH_COST. */
+static const double OCTAVE_COST = 0.04;
+static const double OCTAVE_JUMP_COST = 0.35;
+static const double VOICING_SWITCH_COST = 0.10;
+static const double LEVEL_FLOOR_DB = -120.0;
+
+typedef struct yin_state {
+  size_t window;       /* integration length W, samples */
+  size_t lag_min, lag_max;
+  size_t frame_length; /* W + lag_max + 1 */
+  size_t fft_size;
+  kiss_fftr_cfg forward, inverse;
+  float *a, *b, *corr;
+  kiss_fft_cpx *spectrum_a, *spectrum_b;
+  double *energy_prefix; /* prefix sums of b^2 */
+  double *cmnd;          /* normalised difference, lag_max + 2 */
+} yin_state;
+
+static void yin_destroy(yin_state *y) {
+  kiss_fftr_free(y->forward);
+  kiss_fftr_free(y->inverse);
+  free(y->a);
+  free(y->b);
+  free(y->corr);
+  free(y->spectrum_a);
+  free(y->spectrum_b);
+  free(y->energy_prefix);
+  free(y->cmnd);
+  memset(y, 0, sizeof *y);
+}
+
+static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, double f0_max_hz) {
+  memset(y, 0, sizeof *y);
+  y->lag_min = (size_t)floor(sample_rate_hz / f0_max_hz);
+  if (y->lag_min < 2) y->lag_min = 2;
+  y->lag_max = (size_t)ceil(sample_rate_hz / f0_min_hz) + 1;
+  y->window = y->lag_max;
+  y->frame_length = y->window + y->lag_max + 1;
+  y->fft_size = 2;
+  while (y->fft_size < y->frame_length) y->fft_size *= 2;
+  y->forward = kiss_fftr_alloc((int)y->fft_size, 0, NULL, NULL);
+  y->inverse = kiss_fftr_alloc((int)y->fft_size, 1, NULL, NULL);
+  y->a = calloc(y->fft_size, sizeof(float));
+  y->b = calloc(y->fft_size, sizeof(float));
+  y->corr = calloc(y->fft_size, sizeof(float));
+  y->spectrum_a = calloc(y->fft_size / 2 + 1, sizeof(kiss_fft_cpx));
+  y->spectrum_b = calloc(y->fft_size / 2 + 1, sizeof(kiss_fft_cpx));
+  y->energy_prefix = calloc(y->frame_length + 1, sizeof(double));
+  y->cmnd = calloc(y->lag_max + 2, sizeof(double));
+  if (!y->forward || !y->inverse || !y->a || !y->b || !y->corr || !y->spectrum_a ||
+      !y->spectrum_b || !y->energy_prefix || !y->cmnd) {
+    yin_destroy(y);
+    return 0;
+  }
+  return 1;
+}
+
+/* The normalised difference d'(tau), tau = 0 .. lag_max, of the frame that
+ * starts at sample `start` (zeros outside the signal). The difference
+ * function d(tau) = sum_{j<W} (x_j - x_{j+tau})^2 = E_0 + E_tau - 2 r(tau),
+ * with the cross-correlation r through one forward FFT each of the first W
+ * samples and of the frame, and one inverse FFT. */
+static void yin_difference(yin_state *y, const float *samples, size_t count, long long start) {
+  const size_t W = y->window;
+  memset(y->b, 0, sizeof(float) * y->fft_size);
+  for (size_t j = 0; j < y->frame_length; j++) {
+    long long i = start + (long long)j;
+    if (i >= 0 && (size_t)i < count) y->b[j] = samples[i];
+  }
+  memset(y->a, 0, sizeof(float) * y->fft_size);
+  memcpy(y->a, y->b, sizeof(float) * W);
+  kiss_fftr(y->forward, y->a, y->spectrum_a);
+  kiss_fftr(y->forward, y->b, y->spectrum_b);
+  for (size_t k = 0; k <= y->fft_size / 2; k++) {
+    kiss_fft_cpx pa = y->spectrum_a[k], pb = y->spectrum_b[k];
+    /* conj(A) * B: r(tau) = sum_j a_j b_{j+tau} */
+    kiss_fft_cpx product = {pa.r * pb.r + pa.i * pb.i, pa.r * pb.i - pa.i * pb.r};
+    y->spectrum_a[k] = product;
+  }
+  kiss_fftri(y->inverse, y->spectrum_a, y->corr);
+  const double scale = 1.0 / (double)y->fft_size;
+  y->energy_prefix[0] = 0.0;
+  for (size_t j = 0; j < y->frame_length; j++)
+    y->energy_prefix[j + 1] = y->energy_prefix[j] + (double)y->b[j] * y->b[j];
+  const double energy0 = y->energy_prefix[W];
+  double running = 0.0;
+  y->cmnd[0] = 1.0;
+  for (size_t tau = 1; tau <= y->lag_max; tau++) {
+    double energy_tau = y->energy_prefix[tau + W] - y->energy_prefix[tau];
+    double d = energy0 + energy_tau - 2.0 * y->corr[tau] * scale;
+    if (d < 0.0) d = 0.0;
+    running += d;
+    y->cmnd[tau] = running > 0.0 ? d * (double)tau / running : 1.0;
+  }
+}
+
+/* The dips of d' in [lag_min, lag_max): local minima below the ceiling, the
+ * deepest `capacity` of them (the global minimum if none qualifies), each
+ * refined by parabolic interpolation. Returns the count. */
+static size_t yin_candidates(const yin_state *y, double sample_rate_hz,
+                             intomo_pitch_candidate *out, size_t capacity) {
+  size_t count = 0;
+  size_t deepest = y->lag_min;
+  for (size_t tau = y->lag_min; tau < y->lag_max; tau++) {
+    const double c = y->cmnd[tau];
+    if (c < y->cmnd[deepest]) deepest = tau;
+    int dip = c < y->cmnd[tau - 1] && c <= y->cmnd[tau + 1];
+    if (!dip || c >= CANDIDATE_CEILING) continue;
+    double l = y->cmnd[tau - 1], r = y->cmnd[tau + 1], shift = 0.0;
+    double denominator = l - 2.0 * c + r;
+    if (denominator > 0.0) shift = 0.5 * (l - r) / denominator;
+    if (shift > 0.5) shift = 0.5;
+    if (shift < -0.5) shift = -0.5;
+    double value = c - 0.25 * (l - r) * shift;
+    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift),
+                                        value < 0.0 ? 0.0 : value};
+    if (count < capacity) {
+      out[count++] = candidate;
+    } else {
+      size_t worst = 0;
+      for (size_t k = 1; k < count; k++)
+        if (out[k].aperiodicity > out[worst].aperiodicity) worst = k;
+      if (candidate.aperiodicity < out[worst].aperiodicity) out[worst] = candidate;
+    }
+  }
+  if (count == 0) {
+    out[0].f0_hz = sample_rate_hz / (double)deepest;
+    out[0].aperiodicity = y->cmnd[deepest];
+    count = 1;
+  }
+  return count;
+}
+
+void intomo_pitch_destroy(intomo_pitch_track *t) {
+  if (!t) return;
+  free(t->f0_hz);
+  free(t->aperiodicity);
+  free(t->level_db);
+  free(t->voiced);
+  free(t->candidates);
+  free(t->candidate_count);
+  memset(t, 0, sizeof *t);
+}
+
+/* A candidate's local cost: its aperiodicity, plus OCTAVE_COST per octave
+ * below the frame's highest candidate. */
+static double candidate_cost(const intomo_pitch_candidate *c, double highest_hz) {
+  return c->aperiodicity + OCTAVE_COST * log2(highest_hz / c->f0_hz);
+}
+
+static double highest_f0(const intomo_pitch_candidate *c, size_t count) {
+  double highest = 0.0;
+  for (size_t a = 0; a < count; a++) highest = fmax(highest, c[a].f0_hz);
+  return highest;
+}
+
+/* One Viterbi path over every frame's candidates and the unvoiced state
+ * (state index candidate_count[i] in frame i). Frames below the level gate
+ * may only be unvoiced. */
+static intomo_status viterbi(intomo_pitch_track *t, const intomo_pitch_settings *s,
+                             intomo_error *err) {
+  enum { STATES = INTOMO_PITCH_MAX_CANDIDATES + 1 };
+  const size_t n = t->frame_count;
+  double *cost = malloc(n * STATES * sizeof(double));
+  unsigned char *from = malloc(n * STATES);
+  if (!cost || !from) {
+    free(cost);
+    free(from);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch path");
+  }
+  const double per_hop = s->hop_s / 0.01;
+  const double jump = OCTAVE_JUMP_COST / per_hop, flip = VOICING_SWITCH_COST / per_hop;
+  for (size_t i = 0; i < n; i++) {
+    const size_t k_here = t->candidate_count[i];
+    const intomo_pitch_candidate *here = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
+    const int silent = !(t->level_db[i] > t->gate_db);
+    const double highest = highest_f0(here, k_here);
+    for (size_t a = 0; a <= k_here; a++) {
+      const int voiced = a < k_here;
+      double local = voiced ? (silent ? INFINITY : candidate_cost(&here[a], highest))
+                            : s->voicing_threshold;
+      if (i == 0) {
+        cost[a] = local;
+        from[a] = 0;
+        continue;
+      }
+      const size_t k_before = t->candidate_count[i - 1];
+      const intomo_pitch_candidate *before = t->candidates + (i - 1) * INTOMO_PITCH_MAX_CANDIDATES;
+      double best = INFINITY;
+      size_t best_b = k_before;
+      for (size_t b = 0; b <= k_before; b++) {
+        const double previous = cost[(i - 1) * STATES + b];
+        if (!isfinite(previous)) continue;
+        const int was_voiced = b < k_before;
+        double move = 0.0;
+        if (voiced && was_voiced) move = jump * fabs(log2(here[a].f0_hz / before[b].f0_hz));
+        else if (voiced != was_voiced) move = flip;
+        if (previous + move < best) {
+          best = previous + move;
+          best_b = b;
+        }
+      }
+      cost[i * STATES + a] = best + local;
+      from[i * STATES + a] = (unsigned char)best_b;
+    }
+  }
+  size_t state = t->candidate_count[n - 1];
+  for (size_t a = 0; a <= t->candidate_count[n - 1]; a++)
+    if (cost[(n - 1) * STATES + a] < cost[(n - 1) * STATES + state]) state = a;
+  for (size_t i = n; i-- > 0;) {
+    const size_t k_here = t->candidate_count[i];
+    const intomo_pitch_candidate *here = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
+    if (state < k_here) {
+      t->voiced[i] = 1;
+      t->f0_hz[i] = here[state].f0_hz;
+      t->aperiodicity[i] = here[state].aperiodicity;
+    } else {
+      t->voiced[i] = 0;
+      t->f0_hz[i] = 0.0;
+      double lowest = 1.0;
+      for (size_t a = 0; a < k_here; a++) lowest = fmin(lowest, here[a].aperiodicity);
+      t->aperiodicity[i] = lowest;
+    }
+    state = from[i * STATES + state];
+  }
+  free(cost);
+  free(from);
+  return INTOMO_OK;
+}
+
+intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
+                               const intomo_pitch_settings *s, size_t frame_count,
+                               intomo_pitch_track *t, intomo_error *err) {
+  memset(t, 0, sizeof *t);
+  t->frame_count = frame_count;
+  t->f0_hz = calloc(frame_count, sizeof(double));
+  t->aperiodicity = calloc(frame_count, sizeof(double));
+  t->level_db = calloc(frame_count, sizeof(double));
+  t->voiced = calloc(frame_count, 1);
+  t->candidates = calloc(frame_count * INTOMO_PITCH_MAX_CANDIDATES, sizeof(intomo_pitch_candidate));
+  t->candidate_count = calloc(frame_count, 1);
+  yin_state y;
+  int have_yin = yin_create(&y, rate, s->f0_min_hz, s->f0_max_hz);
+  if (!have_yin || !t->f0_hz || !t->aperiodicity || !t->level_db || !t->voiced ||
+      !t->candidates || !t->candidate_count) {
+    if (have_yin) yin_destroy(&y);
+    intomo_pitch_destroy(t);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch tracker");
+  }
+  /* The products x_j x_{j+tau} of lag tau span W + tau samples from the frame
+   * start: the frame is placed so that this span is centred on the frame time
+   * for the lag of the previous frame's best candidate (the longest lag when
+   * that was aperiodic), so F0 is not read early on a rise or late on a fall. */
+  double lag_guess = (double)y.lag_max;
+  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)y.window / rate) * rate);
+  double peak_db = LEVEL_FLOOR_DB;
+  for (size_t i = 0; i < frame_count; i++) {
+    long long centre = llround((double)i * s->hop_s * rate);
+    yin_difference(&y, samples, count, centre - llround(0.5 * ((double)y.window + lag_guess)));
+    intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
+    size_t k = yin_candidates(&y, rate, c, INTOMO_PITCH_MAX_CANDIDATES);
+    t->candidate_count[i] = (unsigned char)k;
+    size_t best = 0;
+    const double highest = highest_f0(c, k);
+    for (size_t a = 1; a < k; a++)
+      if (candidate_cost(&c[a], highest) < candidate_cost(&c[best], highest)) best = a;
+    lag_guess = c[best].aperiodicity < s->voicing_threshold ? rate / c[best].f0_hz
+                                                            : (double)y.lag_max;
+    double sum = 0.0;
+    size_t n = 0;
+    for (long long j = centre - (long long)level_half; j <= centre + (long long)level_half; j++) {
+      if (j >= 0 && (size_t)j < count) sum += (double)samples[j] * samples[j];
+      n++;
+    }
+    double rms = sqrt(sum / (double)n);
+    double db = rms > 0.0 ? 20.0 * log10(rms) : LEVEL_FLOOR_DB;
+    t->level_db[i] = db < LEVEL_FLOOR_DB ? LEVEL_FLOOR_DB : db;
+    peak_db = fmax(peak_db, t->level_db[i]);
+  }
+  yin_destroy(&y);
+  t->gate_db = fmax(peak_db - s->silence_below_peak_db, s->silence_absolute_db);
+  intomo_status status = viterbi(t, s, err);
+  if (status != INTOMO_OK) intomo_pitch_destroy(t);
+  return status;
+}

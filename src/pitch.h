@@ -1,0 +1,61 @@
+/* Private: the F0 tracker behind stage 2 (src/pitch.c). Not installed.
+ *
+ * YIN candidates per frame (several dips of the cumulative-mean normalised
+ * difference function, computed through an FFT), an unvoiced candidate, and
+ * one Viterbi path over the whole input with octave, octave-jump and
+ * voiced/unvoiced costs (Boersma 1993; Mauch & Dixon 2014).
+ */
+#ifndef INTOMO_PITCH_H
+#define INTOMO_PITCH_H
+
+#include <stddef.h>
+
+#include "intomo/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* How many F0 candidates a frame keeps at most, besides "unvoiced". */
+#define INTOMO_PITCH_MAX_CANDIDATES 6
+
+typedef struct intomo_pitch_settings {
+  double hop_s;
+  double f0_min_hz, f0_max_hz;
+  double voicing_threshold; /* aperiodicity at which voiced and unvoiced cost the same */
+  double silence_below_peak_db; /* frames this far below the loudest frame are unvoiced */
+  double silence_absolute_db;   /* ... and frames below this level */
+} intomo_pitch_settings;
+
+/* A candidate of one frame. */
+typedef struct intomo_pitch_candidate {
+  double f0_hz;
+  double aperiodicity; /* the normalised difference at the dip, 0 = periodic */
+} intomo_pitch_candidate;
+
+/* Per-frame results; arrays of frame_count entries, owned (intomo_pitch_destroy). */
+typedef struct intomo_pitch_track {
+  size_t frame_count;
+  double *f0_hz;        /* the path's F0, 0 where it is unvoiced */
+  double *aperiodicity; /* of the path's candidate; of the best candidate where unvoiced */
+  double *level_db;     /* RMS level, dB re full scale, >= -120 */
+  unsigned char *voiced;
+  double gate_db;       /* the level below which frames were unvoiced */
+  /* all candidates, INTOMO_PITCH_MAX_CANDIDATES per frame, candidate_count[i] used */
+  intomo_pitch_candidate *candidates;
+  unsigned char *candidate_count;
+} intomo_pitch_track;
+
+/* Tracks F0 over samples[0 .. count) at sample_rate_hz, frame i centred at
+ * i * hop_s, frames 0 .. frame_count - 1. */
+intomo_status intomo_pitch_run(const float *samples, size_t count, double sample_rate_hz,
+                               const intomo_pitch_settings *settings, size_t frame_count,
+                               intomo_pitch_track *out, intomo_error *err);
+
+void intomo_pitch_destroy(intomo_pitch_track *track);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
