@@ -195,7 +195,7 @@ run_voice() {
           c = 0; tl = ""
           while ((k = index(s, "\"time_s\"")) > 0) {
             s = substr(s, k + 8); sub(/^[ \t]*:[ \t]*/, "", s)
-            match(s, /^[-0-9.eE+]+/); tl = tl (c ? "," : "") substr(s, 1, RLENGTH); c++
+            match(s, /^[-0-9.eE+]+/); tl = tl (c ? "," : "") sprintf("%.3f", substr(s, 1, RLENGTH) + 0); c++
           }
           printf "%s\t%s\t%d\t%d\t%s\n", id, label, n, c, (c ? tl : "-")
         }' >>"$RUNS/$id.tsv"
@@ -205,6 +205,24 @@ run_voice() {
   done <"$cfgs"
 }
 export -f run_voice
+
+# Margins: every peak the distance filter keeps (prominence >= 0.05 st) and
+# the contour's range, so that the count at any (prominence, fraction) can be
+# predicted between grid points. runs/ID.mrg: id n_true range prominences(desc)
+margin_voice() {
+  local id=$1 n=$2 out range proms
+  cd "$VOICES"
+  out=$("$INTOMO" segment "$id.wav" --json --min-prominence 0.001 --min-prominence-fraction 1 \
+        --min-distance "$DEFAULT_DIST" --min-segment "$DEFAULT_SEG" 2>/dev/null) || out=""
+  range=$(printf '%s\n' "$out" | awk -F'[:,]' '/"threshold"/ { gsub(/[ \t]/, "", $2); print $2 }')
+  out=$("$INTOMO" segment "$id.wav" --json --min-prominence 0.05 --min-prominence-fraction 0.001 \
+        --min-distance "$DEFAULT_DIST" --min-segment "$DEFAULT_SEG" 2>/dev/null) || out=""
+  proms=$(printf '%s\n' "$out" | awk '/"prominence"/ { s = $0; sub(/.*"prominence":[ \t]*/, "", s); sub(/[^-0-9.eE+].*/, "", s); print s }' |
+          sort -gr | paste -sd, -)
+  printf '%s\t%s\t%s\t%s\n' "$id" "$n" "${range:-0}" "${proms:--}" >"$RUNS/$id.mrg"
+}
+export -f margin_voice
+export DEFAULT_DIST
 
 run_all() { # $1: configs file
   local cfgs=$1
@@ -277,6 +295,8 @@ done >>"$OUT_DIR/configs_dist.tsv"
 run_all "$OUT_DIR/configs_dist.tsv" >"$OUT_DIR/results_dist.tsv"
 awk -f "$OUT_DIR/score.awk" "$VOICES/manifest.tsv" "$OUT_DIR/results_dist.tsv" >"$OUT_DIR/scores_dist.tsv"
 cat "$RUNS"/v*.trk >"$OUT_DIR/tracker.tsv"
+cut -f1,8 "$VOICES/manifest.tsv" | xargs -P "$JOBS" -n 2 bash -c 'margin_voice "$1" "$2"' _
+cat "$RUNS"/v*.mrg >"$OUT_DIR/margins.tsv"
 cat "$OUT_DIR/results_grid.tsv" "$OUT_DIR/results_dist.tsv" >"$OUT_DIR/results.tsv"
 elapsed=$(( $(date +%s) - start ))
 
@@ -332,9 +352,28 @@ report() {
     { id = $1; split("all|noise " g1[id] "|" g2[id] "|" lo[id], gs, "|")
       for (i = 1; i in gs; i++) { g = gs[i]; if (!(g in v)) order[++no] = g
         v[g]++; nv[g] += $2; gr[g] += $3; mi[g] += $4; if ($2 && $3 / $2 > 0.05) bad[g]++ } }
-    END { for (i = 1; i <= no; i++) { g = order[i]
+    END { no = split("all|noise clean|noise 20|noise 10|none|ripple|vibrato|low <130 Hz|higher >=130 Hz", order, "|")
+      for (i = 1; i <= no; i++) { g = order[i]
       printf "| %s | %d | %.1f | %.1f | %d |\n", g, v[g], (nv[g] ? 100 * gr[g] / nv[g] : 0), (nv[g] ? 100 * mi[g] / nv[g] : 0), bad[g] + 0 } }' \
     "$VOICES/manifest.tsv" "$OUT_DIR/tracker.tsv"
+  echo
+  echo "Truly voiced frames reported unvoiced (%), by the true F0 of the frame:"
+  echo
+  echo "| true F0 | clean | 20 dB | 10 dB |"
+  echo "|---|---:|---:|---:|"
+  (cd "$VOICES" && while IFS=$'\t' read -r id noise _; do
+     awk -F, -v nz="$noise" 'FNR == 1 { next } NR == FNR { t[sprintf("%.2f", $1)] = $2; next }
+       { tf = t[sprintf("%.2f", $1)] + 0; if (tf > 0) print nz, (tf >= 400 ? 400 : int(tf / 50) * 50), ($2 > 0 ? 0 : 1) }' \
+       "$id.truth.csv" "$id.contour.csv"
+   done <manifest.tsv) |
+  awk '{ n[$1, $2]++; m[$1, $2] += $3; b[$2] = 1 }
+    END { for (x = 50; x <= 400; x += 50) if (x in b) {
+        printf "| %s |", (x == 400 ? ">= 400 Hz" : x "-" x + 50 " Hz")
+        split("clean 20 10", z, " ")
+        for (k = 1; k <= 3; k++) printf " %s |", (n[z[k], x] ? sprintf("%.1f (%d)", 100 * m[z[k], x] / n[z[k], x], n[z[k], x]) : "-")
+        print "" } }'
+  echo
+  echo "(frame counts in parentheses)"
   echo
   echo "## Voices miscounted at the best pair (min-distance $DEFAULT_DIST)"
   echo
@@ -347,6 +386,60 @@ report() {
       printf "| %s | %s | %s | %s | %s | %d | %s | %s | %.1f | %s |\n", $1, f[2], f[3], f[5], f[10], $4, f[9], $5, tg[$1], f[11] }' \
     "$VOICES/manifest.tsv" "$OUT_DIR/tracker.tsv" "$OUT_DIR/results_grid.tsv"
   echo
-  echo "Raw data: $OUT_DIR (voices/manifest.tsv, results.tsv, scores_*.tsv, tracker.tsv)."
+  echo "## Margins between grid points (min-distance $DEFAULT_DIST)"
+  echo
+  echo "From one run per voice that keeps every peak of prominence >= 0.05 st, the count at any"
+  echo "threshold T = max(min-prominence, fraction x range) is the number of peaks with prominence >= T"
+  echo "(min-segment ignored). Check against the measured grid:"
+  awk -F'\t' 'NR == FNR { R[$1] = $3; np[$1] = split($4, P, ","); for (i = 1; i <= np[$1]; i++) pr[$1, i] = P[i] + 0; next }
+    $2 ~ /_d'"$DEFAULT_DIST"'$/ { split($2, q, "_"); p = substr(q[1], 2) + 0; f = substr(q[2], 2) + 0; if (f == 0) f = 0.001
+      T = p > f * R[$1] ? p : f * R[$1]; c = 0; for (i = 1; i <= np[$1]; i++) if (pr[$1, i] >= T) c++
+      tot++; if (c != $4) bad++ }
+    END { printf "%d of %d (voice, grid point) counts predicted exactly.\n", tot - bad, tot }' \
+    "$OUT_DIR/margins.tsv" "$OUT_DIR/results_grid.tsv"
+  echo
+  echo "Predicted exact-count accuracy (%) on a finer grid:"
+  echo
+  awk -F'\t' -v fr="0 0.1 0.125 0.15 0.175 0.2 0.225 0.25" '
+    { id[++nv] = $1; n[nv] = $2; R[nv] = $3; np[nv] = split($4, P, ","); for (i = 1; i <= np[nv]; i++) pr[nv, i] = ($4 == "-" ? 0 : P[i] + 0)
+      if ($4 == "-") np[nv] = 0 }
+    END {
+      nf = split(fr, F, " ")
+      h = "| min-prom st |"; u = "|---:|"
+      for (j = 1; j <= nf; j++) { h = h " f " F[j] " |"; u = u "---:|" }
+      print h; print u
+      for (p = 0.5; p <= 2.001; p += 0.1) {
+        line = sprintf("| %.1f |", p)
+        for (j = 1; j <= nf; j++) {
+          ok = 0
+          for (v = 1; v <= nv; v++) { T = p > F[j] * R[v] ? p : F[j] * R[v]; c = 0
+            for (i = 1; i <= np[v]; i++) if (pr[v, i] >= T) c++
+            if (c == n[v]) ok++ }
+          line = line sprintf(" %.1f |", 100 * ok / nv)
+        }
+        print line
+      }
+      # per voice: the n-th prominence (weakest accent when the count is right) and the
+      # (n+1)-th (strongest extra peak); quantiles over the voices
+      for (v = 1; v <= nv; v++) {
+        A[v] = (np[v] >= n[v]) ? pr[v, n[v]] : 0; S[v] = (np[v] > n[v]) ? pr[v, n[v] + 1] : 0
+        AF[v] = R[v] > 0 ? A[v] / R[v] : 0; SF[v] = R[v] > 0 ? S[v] / R[v] : 0
+      }
+      print ""
+      print "Per voice, the n-th largest prominence (n = true accents; the weakest accent when the count"
+      print "is right) and the (n+1)-th (the strongest extra peak), over the " nv " voices:"
+      print ""
+      print "| quantity | min | 10 % | median | 90 % | max |"
+      print "|---|---:|---:|---:|---:|---:|"
+      q("n-th prominence, st", A, nv); q("n-th prominence / range", AF, nv)
+      q("(n+1)-th prominence, st", S, nv); q("(n+1)-th prominence / range", SF, nv)
+    }
+    function q(name, X, m,   i, j, t, Y) {
+      for (i = 1; i <= m; i++) Y[i] = X[i]
+      for (i = 2; i <= m; i++) { t = Y[i]; for (j = i - 1; j >= 1 && Y[j] > t; j--) Y[j + 1] = Y[j]; Y[j + 1] = t }
+      printf "| %s | %.2f | %.2f | %.2f | %.2f | %.2f |\n", name, Y[1], Y[1 + int(0.1 * (m - 1) + 0.5)], Y[1 + int(0.5 * (m - 1) + 0.5)], Y[1 + int(0.9 * (m - 1) + 0.5)], Y[m]
+    }' "$OUT_DIR/margins.tsv"
+  echo
+  echo "Raw data: $OUT_DIR (voices/manifest.tsv, results.tsv, scores_*.tsv, tracker.tsv, margins.tsv)."
 }
 report | tee "$OUT_DIR/segment_thresholds.md"

@@ -11,7 +11,8 @@
 #   f0/*.csv              the --f0-in tracks of the fast glides
 #   corpus.tsv            group, name, synth arguments (one row per file)
 #
-# Groups (10 files each, 1.6-3.0 s, 22.05 kHz unless marked 44.1 kHz):
+# Groups (10 files each; 1.6-2.6 s of voice, 2.2-3.0 s with the padding; 22.05 kHz,
+# three files per group at 44.1 kHz):
 #   clean  mid voices, baselines 110-250 Hz (one 12 st glide peaks at 304 Hz):
 #          accents, +-12 st glides in 150 ms, phrases separated by 150-300 ms
 #          silences (--gap)
