@@ -28,6 +28,7 @@
 #define MAX_ACCENTS 64
 #define MAX_FORMANTS 5
 #define MAX_GAPS 16
+#define MAX_FRICATIVES 16
 
 static const double PI = 3.14159265358979323846;
 static const double TRUTH_STEP_S = 0.01;
@@ -44,6 +45,18 @@ typedef struct gap {
   double start_s;     /* seconds from the voiced onset */
   double width_s;     /* length of the silence */
 } gap;
+
+/* An unvoiced consonant: noise, no F0 (--fricative). */
+typedef enum consonant_kind {
+  KIND_SH, KIND_S, KIND_F, KIND_H, KIND_T, KIND_P, KIND_K
+} consonant_kind;
+
+typedef struct fricative {
+  double start_s;     /* seconds from the voiced onset (< 0: in the padding before) */
+  double width_s;     /* its length (stops: burst and aspiration) */
+  consonant_kind kind;
+  double level_db;    /* RMS re the voice's RMS (stops: of the burst) */
+} fricative;
 
 typedef struct vowel {
   char name;
@@ -89,6 +102,8 @@ typedef struct options {
   int accent_count;
   gap gaps[MAX_GAPS];
   int gap_count;
+  fricative fricatives[MAX_FRICATIVES];
+  int fricative_count;
 } options;
 
 static void usage(FILE *stream) {
@@ -119,6 +134,20 @@ static void usage(FILE *stream) {
       "                         sides; the F0 track runs on underneath); repeatable;\n"
       "                         the noise of --noise-snr-db fills it, and the voice\n"
       "                         power for the SNR then leaves the gaps out\n"
+      "  --fricative T:W[:KIND[:DB]]  an unvoiced consonant: noise for W seconds from\n"
+      "                         T seconds after the voiced onset, inside a --gap or\n"
+      "                         in the padding before (T < 0) or after the voice\n"
+      "                         (never over voiced samples; F0 0 in --f0-out); KIND\n"
+      "                         sh (noise band-passed 1.5-5 kHz, default), s (4-9\n"
+      "                         kHz, up to Nyquist when 9 kHz is above 0.8 x Nyquist),\n"
+      "                         f (broadband), h (aspiration: noise through the\n"
+      "                         vowel's formants) or t, p, k (a stop: a burst of 15,\n"
+      "                         10 or 25 ms, high / low / mid, then aspiration 10 dB\n"
+      "                         weaker for the rest of W); DB is its RMS re the RMS\n"
+      "                         of the voice (stops: of the burst at its onset), sh -3,\n"
+      "                         s -6, f -12, h -10, t/p/k 0 by default; 15 ms fades (stops:\n"
+      "                         1 ms onset); its own noise stream from --seed;\n"
+      "                         repeatable, not overlapping\n"
       "  --vowel V              a, u (default), i or o\n"
       "  --tilt X               source spectral tilt, harmonic h has amplitude 1/h^X\n"
       "                         (default 1.2)\n"
@@ -187,6 +216,68 @@ static void parse_accent(const char *text, accent *a) {
   a->width_s = parse_number("--accent width", fields[2]);
   if (!(a->width_s > 0.0)) fail("--accent: width must be > 0 in '%s'", text);
   if (fabs(a->height_st) > 48.0) fail("--accent: height beyond 48 semitones in '%s'", text);
+}
+
+static const struct {
+  const char *name;
+  consonant_kind kind;
+  double level_db;
+} CONSONANTS[] = {
+    {"sh", KIND_SH, -3.0}, {"s", KIND_S, -6.0}, {"f", KIND_F, -12.0}, {"h", KIND_H, -10.0},
+    {"t", KIND_T, 0.0},    {"p", KIND_P, 0.0},  {"k", KIND_K, 0.0},
+};
+
+static const char *consonant_name(consonant_kind kind) {
+  for (size_t i = 0; i < sizeof CONSONANTS / sizeof CONSONANTS[0]; i++)
+    if (CONSONANTS[i].kind == kind) return CONSONANTS[i].name;
+  return "?";
+}
+
+/* Burst length of a stop, seconds (0: not a stop). */
+static double burst_s(consonant_kind kind) {
+  return kind == KIND_T ? 0.015 : kind == KIND_P ? 0.010 : kind == KIND_K ? 0.025 : 0.0;
+}
+
+static void parse_fricative(const char *text, fricative *f) {
+  char buffer[256];
+  if (strlen(text) >= sizeof buffer) fail("--fricative: too long: '%s'", text);
+  strcpy(buffer, text);
+  char *fields[4];
+  int count = 0;
+  char *cursor = buffer;
+  for (;;) {
+    char *colon = strchr(cursor, ':');
+    if (count == 4) fail("--fricative: expected T:W[:KIND[:DB]], got '%s'", text);
+    fields[count++] = cursor;
+    if (!colon) break;
+    *colon = '\0';
+    cursor = colon + 1;
+  }
+  if (count < 2) fail("--fricative: expected T:W[:KIND[:DB]], got '%s'", text);
+  f->start_s = parse_number("--fricative time", fields[0]);
+  f->width_s = parse_number("--fricative width", fields[1]);
+  if (!(f->width_s > 0.0)) fail("--fricative: W must be > 0 in '%s'", text);
+  f->kind = KIND_SH;
+  f->level_db = CONSONANTS[0].level_db;
+  if (count >= 3) {
+    int found = 0;
+    for (size_t i = 0; i < sizeof CONSONANTS / sizeof CONSONANTS[0]; i++)
+      if (!strcmp(fields[2], CONSONANTS[i].name)) {
+        f->kind = CONSONANTS[i].kind;
+        f->level_db = CONSONANTS[i].level_db;
+        found = 1;
+      }
+    if (!found)
+      fail("--fricative: KIND must be sh, s, f, h, t, p or k, got '%s'", fields[2]);
+  }
+  if (count == 4) {
+    f->level_db = parse_number("--fricative level", fields[3]);
+    if (!(f->level_db >= -60.0 && f->level_db <= 20.0))
+      fail("--fricative: DB must be in [-60, 20], got '%s'", fields[3]);
+  }
+  if (burst_s(f->kind) > 0.0 && !(f->width_s >= burst_s(f->kind) + 0.005))
+    fail("--fricative: a %s needs W >= %g s (burst %g s and some aspiration), got '%s'",
+         consonant_name(f->kind), burst_s(f->kind) + 0.005, burst_s(f->kind), text);
 }
 
 static const vowel *find_vowel(char name) {
@@ -341,7 +432,7 @@ static void parse_options(int argc, char **argv, options *o) {
         "-o", "--out", "--format", "--sample-format", "--rate", "--duration", "--pad",
         "--pad-before", "--pad-after", "--base-hz", "--end-hz", "--accent",
         "--accent-shape", "--vowel", "--tilt", "--ramp", "--peak", "--noise-snr-db",
-        "--seed", "--f0-out", "--f0-in", "--gap"};
+        "--seed", "--f0-out", "--f0-in", "--gap", "--fricative"};
     int is_known = 0;
     for (size_t k = 0; k < sizeof known / sizeof known[0]; k++)
       if (!strcmp(name, known[k])) is_known = 1;
@@ -425,6 +516,9 @@ static void parse_options(int argc, char **argv, options *o) {
         fail("--gap: expected T:W, got '%s'", value);
       if (!(g->start_s > 0.0) || !(g->width_s > 0.0))
         fail("--gap: T and W must be > 0, got '%s'", value);
+    } else if (!strcmp(name, "--fricative")) {
+      if (o->fricative_count == MAX_FRICATIVES) fail("at most %d fricatives", MAX_FRICATIVES);
+      parse_fricative(value, &o->fricatives[o->fricative_count++]);
     }
   }
   if (!o->out_path) fail("no output file given (-o OUT.wav; see --help)");
@@ -454,6 +548,25 @@ static void parse_options(int argc, char **argv, options *o) {
       if (g->start_s - o->ramp_s < h->start_s + h->width_s + o->ramp_s &&
           h->start_s - o->ramp_s < g->start_s + g->width_s + o->ramp_s)
         fail("--gap: gaps (with their fades) must not overlap");
+    }
+  }
+  for (int i = 0; i < o->fricative_count; i++) {
+    const fricative *f = &o->fricatives[i];
+    double f0 = f->start_s, f1 = f->start_s + f->width_s, eps = 1e-9;
+    int inside = (f0 >= -o->pad_before_s - eps && f1 <= 0.0 + eps) ||
+                 (f0 >= o->duration_s - eps && f1 <= o->duration_s + o->pad_after_s + eps);
+    for (int j = 0; j < o->gap_count; j++)
+      if (f0 >= o->gaps[j].start_s - eps && f1 <= o->gaps[j].start_s + o->gaps[j].width_s + eps)
+        inside = 1;
+    if (!inside)
+      fail("--fricative %g:%g: must lie inside a --gap or in the padding before (%g .. 0 s) "
+           "or after the voice (%g .. %g s)",
+           f->start_s, f->width_s, -o->pad_before_s, o->duration_s,
+           o->duration_s + o->pad_after_s);
+    for (int j = 0; j < i; j++) {
+      const fricative *g = &o->fricatives[j];
+      if (f0 < g->start_s + g->width_s - eps && g->start_s < f1 - eps)
+        fail("--fricative: consonants must not overlap");
     }
   }
   if (!(o->tilt >= 0.0 && o->tilt <= 4.0)) fail("--tilt must be in [0, 4]");
@@ -625,6 +738,178 @@ static void synthesise_voice(const options *o, float *out, size_t voiced_count) 
   }
   if (peak > 0.0)
     for (size_t n = 0; n < voiced_count; n++) out[n] = (float)(out[n] / peak);
+}
+
+/* ---- unvoiced consonants --------------------------------------------------- */
+
+/* A biquad (RBJ cookbook), direct form I. */
+typedef struct biquad {
+  double b0, b1, b2, a1, a2, x1, x2, y1, y2;
+} biquad;
+
+static void biquad_init(biquad *q, int highpass, double freq_hz, double rate_hz) {
+  double w = 2.0 * PI * freq_hz / rate_hz, alpha = sin(w) / (2.0 * sqrt(0.5)), c = cos(w);
+  double a0 = 1.0 + alpha;
+  if (highpass) {
+    q->b0 = q->b2 = (1.0 + c) / 2.0 / a0;
+    q->b1 = -(1.0 + c) / a0;
+  } else {
+    q->b0 = q->b2 = (1.0 - c) / 2.0 / a0;
+    q->b1 = (1.0 - c) / a0;
+  }
+  q->a1 = -2.0 * c / a0;
+  q->a2 = (1.0 - alpha) / a0;
+  q->x1 = q->x2 = q->y1 = q->y2 = 0.0;
+}
+
+static double biquad_step(biquad *q, double x) {
+  double y = q->b0 * x + q->b1 * q->x1 + q->b2 * q->x2 - q->a1 * q->y1 - q->a2 * q->y2;
+  q->x2 = q->x1;
+  q->x1 = x;
+  q->y2 = q->y1;
+  q->y1 = y;
+  return y;
+}
+
+/* A noise shaper: up to 4 biquads then up to MAX_FORMANTS resonators. */
+typedef struct shaper {
+  biquad q[4];
+  int q_count;
+  resonator r[MAX_FORMANTS];
+  int r_count;
+} shaper;
+
+static void shaper_add_pass(shaper *s, int highpass, double freq_hz, double rate_hz, int order) {
+  /* 4th order as two Butterworth sections is close enough for a noise band. */
+  for (int i = 0; i < order / 2 && s->q_count < 4; i++)
+    biquad_init(&s->q[s->q_count++], highpass, freq_hz, rate_hz);
+}
+
+static void shaper_add_formants(shaper *s, const vowel *v, double widen, double rate_hz) {
+  for (int i = 0; i < v->count && s->r_count < MAX_FORMANTS; i++) {
+    if (v->freq_hz[i] + widen * v->bandwidth_hz[i] >= 0.9 * 0.5 * rate_hz) continue;
+    resonator_init(&s->r[s->r_count++], v->freq_hz[i], widen * v->bandwidth_hz[i], rate_hz);
+  }
+}
+
+static double shaper_step(shaper *s, double x) {
+  for (int i = 0; i < s->q_count; i++) x = biquad_step(&s->q[i], x);
+  for (int i = 0; i < s->r_count; i++) x = resonator_step(&s->r[i], x);
+  return x;
+}
+
+/* The noise colour of a consonant kind (stops: of the burst). */
+static void shaper_for(shaper *s, consonant_kind kind, const vowel *v, double rate_hz) {
+  memset(s, 0, sizeof *s);
+  const double nyquist = 0.5 * rate_hz;
+  double upper;
+  switch (kind) {
+  case KIND_SH:
+    shaper_add_pass(s, 1, 1500.0, rate_hz, 4);
+    if (5000.0 < 0.9 * nyquist) shaper_add_pass(s, 0, 5000.0, rate_hz, 4);
+    break;
+  case KIND_S:
+    shaper_add_pass(s, 1, 4000.0, rate_hz, 4);
+    upper = 9000.0;
+    if (upper < 0.8 * nyquist) shaper_add_pass(s, 0, upper, rate_hz, 4);
+    break;
+  case KIND_F:
+    shaper_add_pass(s, 1, 400.0, rate_hz, 2);
+    break;
+  case KIND_H:
+    shaper_add_pass(s, 1, 300.0, rate_hz, 2);
+    shaper_add_formants(s, v, 2.0, rate_hz);
+    break;
+  case KIND_T: /* alveolar: high, diffuse */
+    shaper_add_pass(s, 1, 3000.0, rate_hz, 2);
+    break;
+  case KIND_P: /* labial: low, diffuse */
+    shaper_add_pass(s, 0, 1500.0, rate_hz, 2);
+    break;
+  case KIND_K: /* velar: compact, mid */
+    shaper_add_pass(s, 1, 1200.0, rate_hz, 2);
+    if (3000.0 < 0.9 * nyquist) shaper_add_pass(s, 0, 3000.0, rate_hz, 2);
+    break;
+  }
+}
+
+/* Fills out[0 .. count) with shaped Gaussian noise of unit RMS (measured
+ * after a 20 ms settling run that is thrown away). */
+static void shaped_noise(shaper *s, uint64_t *state, double rate_hz, float *out, size_t count) {
+  size_t settle = (size_t)llround(0.02 * rate_hz);
+  for (size_t n = 0; n < settle; n++) shaper_step(s, gaussian(state));
+  double power = 0.0;
+  for (size_t n = 0; n < count; n++) {
+    double x = shaper_step(s, gaussian(state));
+    out[n] = (float)x;
+    power += x * x;
+  }
+  double rms = count > 0 ? sqrt(power / (double)count) : 0.0;
+  if (rms > 0.0)
+    for (size_t n = 0; n < count; n++) out[n] = (float)(out[n] / rms);
+}
+
+/* Raised-cosine fade in over `in` and out over `out_s` seconds at position t
+ * of a segment of `width` seconds. */
+static double fade(double t, double width, double in, double out_s) {
+  double e = 1.0;
+  if (in > 0.0 && t < in) e *= 0.5 * (1.0 - cos(PI * t / in));
+  if (out_s > 0.0 && t > width - out_s) e *= 0.5 * (1.0 - cos(PI * (width - t) / out_s));
+  return e;
+}
+
+/* Adds the --fricative consonants to the file's samples; voice_rms is the
+ * RMS of the voice (gaps left out). Each consonant draws its noise from its
+ * own stream, derived from --seed and its index (the --noise-snr-db stream
+ * is untouched). */
+static void add_fricatives(const options *o, float *samples, size_t total, double voice_rms) {
+  const double rate = o->rate_hz, fade_s = 0.015;
+  const vowel *v = find_vowel(o->vowel);
+  for (int i = 0; i < o->fricative_count; i++) {
+    const fricative *f = &o->fricatives[i];
+    long first = (long)llround((o->pad_before_s + f->start_s) * rate);
+    long last = (long)llround((o->pad_before_s + f->start_s + f->width_s) * rate);
+    if (first < 0) first = 0;
+    if (last > (long)total) last = (long)total;
+    if (last <= first) continue;
+    size_t count = (size_t)(last - first);
+    float *noise = malloc(count * sizeof *noise);
+    float *aspiration = malloc(count * sizeof *aspiration);
+    if (!noise || !aspiration) fail("out of memory for a fricative");
+    uint64_t state = o->seed ^ (0xC0115E7A11F0A5EDull * (uint64_t)(i + 1));
+    shaper s;
+    shaper_for(&s, f->kind, v, rate);
+    shaped_noise(&s, &state, rate, noise, count);
+    double gain = voice_rms * pow(10.0, f->level_db / 20.0);
+    double burst = burst_s(f->kind);
+    if (burst > 0.0) {
+      /* A stop: 1 ms onset, the burst decays exponentially (to -20 dB at
+       * its end), then aspiration 10 dB below the burst fades in over 5 ms
+       * and out over 15 ms. */
+      shaper_for(&s, KIND_H, v, rate);
+      shaped_noise(&s, &state, rate, aspiration, count);
+      double asp_gain = gain * pow(10.0, -10.0 / 20.0);
+      double tau = burst / log(10.0);
+      for (size_t n = 0; n < count; n++) {
+        double t = (double)n / rate;
+        double x = 0.0;
+        if (t < burst + 0.005)
+          x += noise[n] * fade(t, burst + 0.005, 0.001, 0.005) * exp(-t / tau) * gain;
+        if (t >= burst)
+          x += aspiration[n] * fade(t - burst, f->width_s - burst, 0.005, fade_s) * asp_gain;
+        samples[first + (long)n] = (float)(samples[first + (long)n] + x);
+      }
+    } else {
+      double ramp = fade_s < f->width_s / 3.0 ? fade_s : f->width_s / 3.0;
+      for (size_t n = 0; n < count; n++) {
+        double t = (double)n / rate;
+        samples[first + (long)n] =
+            (float)(samples[first + (long)n] + noise[n] * gain * fade(t, f->width_s, ramp, ramp));
+      }
+    }
+    free(noise);
+    free(aspiration);
+  }
 }
 
 /* ---- output ------------------------------------------------------------- */
@@ -820,6 +1105,8 @@ int main(int argc, char **argv) {
   }
   voice_power /= (double)power_count;
 
+  if (o.fricative_count > 0) add_fricatives(&o, samples, total, sqrt(voice_power));
+
   if (o.has_noise) {
     uint64_t state = o.seed;
     double sigma = sqrt(voice_power / pow(10.0, o.noise_snr_db / 10.0));
@@ -829,6 +1116,12 @@ int main(int argc, char **argv) {
       if (fabs(samples[n]) > peak) peak = fabs(samples[n]);
     }
     /* Keep the mix inside full scale (the SNR does not change). */
+    if (peak > 0.999)
+      for (size_t n = 0; n < total; n++) samples[n] = (float)(samples[n] * 0.999 / peak);
+  } else if (o.fricative_count > 0) {
+    double peak = 0.0;
+    for (size_t n = 0; n < total; n++)
+      if (fabs(samples[n]) > peak) peak = fabs(samples[n]);
     if (peak > 0.999)
       for (size_t n = 0; n < total; n++) samples[n] = (float)(samples[n] * 0.999 / peak);
   }

@@ -21,7 +21,7 @@
 static const double DEFAULT_HOP_S = 0.010;
 static const double DEFAULT_F0_MIN_HZ = 60.0;
 static const double DEFAULT_F0_MAX_HZ = 800.0;
-static const double DEFAULT_YIN_THRESHOLD = 0.15;
+static const double DEFAULT_YIN_THRESHOLD = 0.30;
 static const double DEFAULT_FLOOR_PERCENTILE = 2.0;
 static const double DEFAULT_MAX_GAP_S = 0.30;
 static const double SILENCE_BELOW_PEAK_DB = 45.0; /* frames this far below the loudest are silent */

@@ -301,6 +301,26 @@ intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
   return INTOMO_OK;
 }
 
+intomo_status intomo_export_contour_csv_memory(const intomo_contour *c, intomo_bytes *csv,
+                                               intomo_error *err) {
+  if (!csv) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "CSV: no output given");
+  memset(csv, 0, sizeof *csv);
+  if (!c || !c->time_s || !c->f0_hz || !c->voiced_prob || !c->loudness_db || !c->feature)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "CSV: no contour given");
+  text_buffer b = {0};
+  text_append(&b, "time_s,f0_hz,voiced_prob,loudness_db,feature\n");
+  for (size_t i = 0; i < c->frame_count; i++)
+    text_append(&b, "%.6f,%.4f,%.4f,%.3f,%.6f\n", c->time_s[i], c->f0_hz[i], c->voiced_prob[i],
+                c->loudness_db[i], c->feature[i]);
+  if (b.failed) {
+    free(b.data);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "CSV: out of memory");
+  }
+  csv->data = (unsigned char *)b.data;
+  csv->size = b.size;
+  return INTOMO_OK;
+}
+
 /* --- atomic writes ------------------------------------------------------- */
 
 /* Writes all of bytes into a new temporary file beside path; returns its

@@ -30,7 +30,8 @@ typedef struct yin_state {
   float *a, *b, *corr;
   kiss_fft_cpx *spectrum_a, *spectrum_b;
   double *energy_prefix; /* prefix sums of b^2 */
-  double *cmnd;          /* normalised difference, lag_max + 2 */
+  double *difference;    /* d(tau), lag_max + 2 */
+  double *cmnd;          /* normalised difference d'(tau), lag_max + 2 */
 } yin_state;
 
 static void yin_destroy(yin_state *y) {
@@ -42,6 +43,7 @@ static void yin_destroy(yin_state *y) {
   free(y->spectrum_a);
   free(y->spectrum_b);
   free(y->energy_prefix);
+  free(y->difference);
   free(y->cmnd);
   memset(y, 0, sizeof *y);
 }
@@ -63,9 +65,10 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
   y->spectrum_a = calloc(y->fft_size / 2 + 1, sizeof(kiss_fft_cpx));
   y->spectrum_b = calloc(y->fft_size / 2 + 1, sizeof(kiss_fft_cpx));
   y->energy_prefix = calloc(y->frame_length + 1, sizeof(double));
+  y->difference = calloc(y->lag_max + 2, sizeof(double));
   y->cmnd = calloc(y->lag_max + 2, sizeof(double));
   if (!y->forward || !y->inverse || !y->a || !y->b || !y->corr || !y->spectrum_a ||
-      !y->spectrum_b || !y->energy_prefix || !y->cmnd) {
+      !y->spectrum_b || !y->energy_prefix || !y->difference || !y->cmnd) {
     yin_destroy(y);
     return 0;
   }
@@ -102,18 +105,22 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
   const double energy0 = y->energy_prefix[W];
   double running = 0.0;
   y->cmnd[0] = 1.0;
+  y->difference[0] = 0.0;
   for (size_t tau = 1; tau <= y->lag_max; tau++) {
     double energy_tau = y->energy_prefix[tau + W] - y->energy_prefix[tau];
     double d = energy0 + energy_tau - 2.0 * y->corr[tau] * scale;
     if (d < 0.0) d = 0.0;
+    y->difference[tau] = d;
     running += d;
     y->cmnd[tau] = running > 0.0 ? d * (double)tau / running : 1.0;
   }
 }
 
 /* The dips of d' in [lag_min, lag_max): local minima below the ceiling, the
- * deepest `capacity` of them (the global minimum if none qualifies), each
- * refined by parabolic interpolation. Returns the count. */
+ * deepest `capacity` of them (the global minimum if none qualifies). Each
+ * lag is refined by parabolic interpolation of the raw difference d around
+ * the dip (YIN's step 5: d' is tilted by its normalisation, which biases the
+ * refined lag), and its aperiodicity is d' at the dip. Returns the count. */
 static size_t yin_candidates(const yin_state *y, double sample_rate_hz,
                              intomo_pitch_candidate *out, size_t capacity) {
   size_t count = 0;
@@ -123,14 +130,12 @@ static size_t yin_candidates(const yin_state *y, double sample_rate_hz,
     if (c < y->cmnd[deepest]) deepest = tau;
     int dip = c < y->cmnd[tau - 1] && c <= y->cmnd[tau + 1];
     if (!dip || c >= CANDIDATE_CEILING) continue;
-    double l = y->cmnd[tau - 1], r = y->cmnd[tau + 1], shift = 0.0;
-    double denominator = l - 2.0 * c + r;
-    if (denominator > 0.0) shift = 0.5 * (l - r) / denominator;
+    const double *d = y->difference;
+    double shift = 0.0, denominator = d[tau - 1] - 2.0 * d[tau] + d[tau + 1];
+    if (denominator > 0.0) shift = 0.5 * (d[tau - 1] - d[tau + 1]) / denominator;
     if (shift > 0.5) shift = 0.5;
     if (shift < -0.5) shift = -0.5;
-    double value = c - 0.25 * (l - r) * shift;
-    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift),
-                                        value < 0.0 ? 0.0 : value};
+    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift), c};
     if (count < capacity) {
       out[count++] = candidate;
     } else {

@@ -159,18 +159,34 @@ static int step_decimals(double step) {
   return decimals < 0 ? 0 : decimals > 9 ? 9 : decimals;
 }
 
+/* One panel: time (s) across from 0 to duration_s, a quantity up from
+ * y_min to y_max, drawn between the pixel rows top and bottom. */
 typedef struct plot_axes {
-  double duration_s;      /* x from 0 to duration_s */
-  double speed_max_m_per_s; /* y from 0 to speed_max_m_per_s */
-  double x_step_s, y_step_m_per_s;
+  double duration_s;
+  double y_min, y_max;
+  double x_step_s, y_step;
+  double top, bottom;
+  const char *y_label;
+  int x_labels; /* 1: tick labels and the "time (s)" label under this panel */
 } plot_axes;
 
 static double axis_x(const plot_axes *a, double time_s) {
   return AREA_LEFT + (AREA_RIGHT - AREA_LEFT) * time_s / a->duration_s;
 }
 
-static double axis_y(const plot_axes *a, double speed_m_per_s) {
-  return AREA_BOTTOM - (AREA_BOTTOM - AREA_TOP) * speed_m_per_s / a->speed_max_m_per_s;
+static double axis_y(const plot_axes *a, double value) {
+  return a->bottom - (a->bottom - a->top) * (value - a->y_min) / (a->y_max - a->y_min);
+}
+
+/* Fills a's ranges for time 0 .. duration_s and values lo .. hi, rounded out
+ * to whole tick steps. */
+static void axes_fit(plot_axes *a, double duration_s, double lo, double hi, double y_ticks) {
+  a->duration_s = duration_s;
+  a->x_step_s = nice_step(duration_s, 8.0);
+  if (!(hi > lo)) hi = lo + 1.0;
+  a->y_step = nice_step(hi - lo, y_ticks);
+  a->y_min = floor(lo / a->y_step + 1e-9) * a->y_step;
+  a->y_max = ceil(hi / a->y_step - 1e-9) * a->y_step;
 }
 
 /* --- the data ------------------------------------------------------------- */
@@ -290,6 +306,20 @@ static intomo_status check_inputs(const intomo_trajectory *t, const intomo_conto
 
 /* --- drawing -------------------------------------------------------------- */
 
+/* The XML prolog, the svg element, its title and a white background. */
+static void svg_open(svg_buffer *b, double height, const char *title) {
+  svg_append(b, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+  svg_append(b, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" "
+                "viewBox=\"0 0 %.0f %.0f\" font-family=\"system-ui, -apple-system, "
+                "'Segoe UI', Roboto, Helvetica, Arial, sans-serif\" font-size=\"13\">\n",
+             CANVAS_WIDTH, height, CANVAS_WIDTH, height);
+  svg_append(b, "<title>");
+  svg_append_escaped(b, title, TITLE_MAX_CODE_POINTS);
+  svg_append(b, "</title>\n");
+  svg_append(b, "<rect width=\"%.0f\" height=\"%.0f\" fill=\"#ffffff\"/>\n", CANVAS_WIDTH,
+             height);
+}
+
 static void draw_header(svg_buffer *b, const intomo_trajectory *t, const intomo_fit_report *r,
                         const char *title) {
   svg_append(b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
@@ -338,17 +368,21 @@ static void draw_axes(svg_buffer *b, const plot_axes *a) {
   for (long i = 0;; i++) {
     double value = (double)i * a->x_step_s;
     if (value > a->duration_s * (1.0 + 1e-9)) break;
-    svg_append(b, "<g class=\"tick-x\" transform=\"translate(%.2f,0)\">"
-                  "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
-                  "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
-                  "<text y=\"%.2f\" text-anchor=\"middle\">%.*f</text></g>\n",
-               axis_x(a, value), AREA_TOP, AREA_BOTTOM, COLOR_GRID, AREA_BOTTOM,
-               AREA_BOTTOM + 5.0, COLOR_AXIS, AREA_BOTTOM + 19.0, decimals, value);
+    if (a->x_labels)
+      svg_append(b, "<g class=\"tick-x\" transform=\"translate(%.2f,0)\">"
+                    "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
+                    "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
+                    "<text y=\"%.2f\" text-anchor=\"middle\">%.*f</text></g>\n",
+                 axis_x(a, value), a->top, a->bottom, COLOR_GRID, a->bottom,
+                 a->bottom + 5.0, COLOR_AXIS, a->bottom + 19.0, decimals, value);
+    else
+      svg_append(b, "<line x1=\"%.2f\" x2=\"%.2f\" y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>\n",
+                 axis_x(a, value), axis_x(a, value), a->top, a->bottom, COLOR_GRID);
   }
-  decimals = step_decimals(a->y_step_m_per_s);
+  decimals = step_decimals(a->y_step);
   for (long i = 0;; i++) {
-    double value = (double)i * a->y_step_m_per_s;
-    if (value > a->speed_max_m_per_s * (1.0 + 1e-9)) break;
+    double value = a->y_min + (double)i * a->y_step;
+    if (value > a->y_max + 1e-9 * fabs(a->y_max - a->y_min)) break;
     svg_append(b, "<g class=\"tick-y\" transform=\"translate(0,%.2f)\">"
                   "<line x1=\"%.2f\" x2=\"%.2f\" stroke=\"%s\"/>"
                   "<line x1=\"%.2f\" x2=\"%.2f\" stroke=\"%s\"/>"
@@ -357,13 +391,14 @@ static void draw_axes(svg_buffer *b, const plot_axes *a) {
                AREA_LEFT, COLOR_AXIS, AREA_LEFT - 8.0, decimals, value);
   }
   svg_append(b, "<path class=\"frame\" d=\"M %.2f,%.2f V %.2f H %.2f\" fill=\"none\" "
-                "stroke=\"%s\"/>\n", AREA_LEFT, AREA_TOP, AREA_BOTTOM, AREA_RIGHT, COLOR_AXIS);
-  svg_append(b, "<text class=\"x-label\" x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" "
-                "font-size=\"13\">time (s)</text>\n", (AREA_LEFT + AREA_RIGHT) / 2.0,
-             AREA_BOTTOM + 42.0);
+                "stroke=\"%s\"/>\n", AREA_LEFT, a->top, a->bottom, AREA_RIGHT, COLOR_AXIS);
+  if (a->x_labels)
+    svg_append(b, "<text class=\"x-label\" x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" "
+                  "font-size=\"13\">time (s)</text>\n", (AREA_LEFT + AREA_RIGHT) / 2.0,
+               a->bottom + 42.0);
   svg_append(b, "<text class=\"y-label\" transform=\"translate(22,%.2f) rotate(-90)\" "
-                "text-anchor=\"middle\" font-size=\"13\">speed (m/s)</text>\n",
-             (AREA_TOP + AREA_BOTTOM) / 2.0);
+                "text-anchor=\"middle\" font-size=\"13\">%s</text>\n",
+             (a->top + a->bottom) / 2.0, a->y_label);
   svg_append(b, "</g>\n");
 }
 
@@ -377,11 +412,11 @@ static void draw_vias(svg_buffer *b, const plot_axes *a, const intomo_trajectory
     svg_append(b, "<g class=\"via\"><title>via-point at %.3f s</title>"
                   "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                   "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>",
-               time_s, x, AREA_TOP, x, AREA_BOTTOM, COLOR_VIA);
+               time_s, x, a->top, x, a->bottom, COLOR_VIA);
     if (x - last_label_x >= VIA_LABEL_MIN_GAP) {
       svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" font-size=\"11\" "
                     "fill=\"%s\">%.2f s</text>",
-                 x, AREA_TOP - 5.0, COLOR_VIA, time_s);
+                 x, a->top - 5.0, COLOR_VIA, time_s);
       last_label_x = x;
     }
     svg_append(b, "</g>\n");
@@ -462,25 +497,13 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
                             "plot: the speeds to draw are not finite");
   }
 
-  plot_axes axes;
-  axes.duration_s = duration_s;
-  axes.x_step_s = nice_step(duration_s, 8.0);
+  plot_axes axes = {.top = AREA_TOP, .bottom = AREA_BOTTOM, .y_label = "speed (m/s)",
+                    .x_labels = 1};
   if (!(highest > 0.0)) highest = 1.0;
-  axes.y_step_m_per_s = nice_step(highest * Y_HEADROOM, 5.0);
-  axes.speed_max_m_per_s =
-      ceil(highest * Y_HEADROOM / axes.y_step_m_per_s - 1e-9) * axes.y_step_m_per_s;
+  axes_fit(&axes, duration_s, 0.0, highest * Y_HEADROOM, 5.0);
 
   svg_buffer b = {0};
-  svg_append(&b, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-  svg_append(&b, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" "
-                 "viewBox=\"0 0 %.0f %.0f\" font-family=\"system-ui, -apple-system, "
-                 "'Segoe UI', Roboto, Helvetica, Arial, sans-serif\" font-size=\"13\">\n",
-             CANVAS_WIDTH, CANVAS_HEIGHT, CANVAS_WIDTH, CANVAS_HEIGHT);
-  svg_append(&b, "<title>");
-  svg_append_escaped(&b, title ? title : "intomo fit", TITLE_MAX_CODE_POINTS);
-  svg_append(&b, "</title>\n");
-  svg_append(&b, "<rect width=\"%.0f\" height=\"%.0f\" fill=\"#ffffff\"/>\n", CANVAS_WIDTH,
-             CANVAS_HEIGHT);
+  svg_open(&b, CANVAS_HEIGHT, title ? title : "intomo fit");
   draw_header(&b, trajectory, report, title);
   draw_legend(&b);
   draw_axes(&b, &axes);
@@ -492,6 +515,130 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
   free(times);
   free(speeds);
 
+  if (b.failed) {
+    free(b.data);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
+  }
+  svg->data = (unsigned char *)b.data;
+  svg->size = b.size;
+  return INTOMO_OK;
+}
+
+/* --- the contour plot -------------------------------------------------------- */
+
+static const double CONTOUR_CANVAS_HEIGHT = 560.0;
+static const double F0_PANEL_TOP = 68.0, F0_PANEL_BOTTOM = 300.0;
+static const double VOICING_TOP = 312.0, VOICING_BOTTOM = 326.0;
+static const double LEVEL_PANEL_TOP = 340.0, LEVEL_PANEL_BOTTOM = 500.0;
+static const double LEVEL_PLOT_FLOOR_DB = -90.0;
+static const char *const COLOR_F0 = "#4a6fa5";
+static const char *const COLOR_LEVEL = "#7a7a7a";
+static const char *const COLOR_VOICED = "#e8710a";
+static const char *const COLOR_ACTIVE = "#fff3e0";
+
+/* A path through (time_s[i], values[i]) where keep[i], broken where not. */
+static void draw_broken_path(svg_buffer *b, const plot_axes *a, const char *klass,
+                             const char *color, const double *time_s, const double *values,
+                             const unsigned char *keep, size_t n) {
+  svg_append(b, "<path class=\"%s\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\" "
+                "stroke-linejoin=\"round\" d=\"", klass, color);
+  int drawing = 0;
+  for (size_t i = 0; i < n; i++) {
+    if (!keep[i]) {
+      drawing = 0;
+      continue;
+    }
+    double v = fmin(fmax(values[i], a->y_min), a->y_max);
+    svg_append(b, "%s%.2f,%.2f", drawing ? " L" : (i ? " M" : "M"), axis_x(a, time_s[i]),
+               axis_y(a, v));
+    drawing = 1;
+  }
+  svg_append(b, "\"/>\n");
+}
+
+intomo_status intomo_plot_contour_svg(const intomo_contour *c, const char *title,
+                                      intomo_bytes *svg, intomo_error *err) {
+  if (!svg) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "plot: no output given");
+  memset(svg, 0, sizeof *svg);
+  if (!c || !c->time_s || !c->f0_hz || !c->loudness_db || c->frame_count < 2 ||
+      !(c->hop_s > 0.0) || c->active_first > c->active_last || c->active_last >= c->frame_count)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "plot: no contour to draw");
+  const size_t n = c->frame_count;
+  unsigned char *voiced = malloc(n), *all = malloc(n);
+  if (!voiced || !all) {
+    free(voiced);
+    free(all);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
+  }
+  double f0_lo = INFINITY, f0_hi = -INFINITY, level_hi = LEVEL_PLOT_FLOOR_DB;
+  for (size_t i = 0; i < n; i++) {
+    voiced[i] = c->f0_hz[i] > 0.0 && isfinite(c->f0_hz[i]);
+    all[i] = isfinite(c->loudness_db[i]);
+    if (voiced[i]) {
+      f0_lo = fmin(f0_lo, c->f0_hz[i]);
+      f0_hi = fmax(f0_hi, c->f0_hz[i]);
+    }
+    if (all[i]) level_hi = fmax(level_hi, c->loudness_db[i]);
+  }
+  if (!(f0_hi >= f0_lo)) {
+    f0_lo = 50.0;
+    f0_hi = 500.0;
+  }
+  const double duration_s = c->time_s[n - 1] - c->time_s[0];
+  double *time_s = malloc(n * sizeof *time_s);
+  if (!time_s) {
+    free(voiced);
+    free(all);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
+  }
+  for (size_t i = 0; i < n; i++) time_s[i] = c->time_s[i] - c->time_s[0];
+
+  plot_axes f0 = {.top = F0_PANEL_TOP, .bottom = F0_PANEL_BOTTOM, .y_label = "F0 (Hz)"};
+  axes_fit(&f0, duration_s, f0_lo * 0.92, f0_hi * 1.06, 5.0);
+  plot_axes level = {.top = LEVEL_PANEL_TOP, .bottom = LEVEL_PANEL_BOTTOM,
+                     .y_label = "level (dBFS)", .x_labels = 1};
+  axes_fit(&level, duration_s, LEVEL_PLOT_FLOOR_DB, fmax(level_hi + 3.0, -40.0), 4.0);
+
+  svg_buffer b = {0};
+  svg_open(&b, CONTOUR_CANVAS_HEIGHT, title ? title : "intomo contour");
+  svg_append(&b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
+                 "font-weight=\"600\" fill=\"%s\">", AREA_LEFT, COLOR_TEXT);
+  svg_append_escaped(&b, title ? title : "intomo contour", TITLE_MAX_CODE_POINTS);
+  svg_append(&b, "</text>\n");
+  svg_append(&b, "<text class=\"subtitle\" x=\"%.2f\" y=\"48\" fill=\"%s\">active region "
+                 "%.2f .. %.2f s; F0 floor %.1f Hz</text>\n", AREA_LEFT, COLOR_MUTED,
+             c->time_s[c->active_first], c->time_s[c->active_last], c->floor_hz);
+  /* The active region, shaded behind both panels. */
+  double x0 = axis_x(&f0, time_s[c->active_first]), x1 = axis_x(&f0, time_s[c->active_last]);
+  svg_append(&b, "<rect class=\"active\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+                 "fill=\"%s\"/>\n", x0, F0_PANEL_TOP, x1 - x0, LEVEL_PANEL_BOTTOM - F0_PANEL_TOP,
+             COLOR_ACTIVE);
+  draw_axes(&b, &f0);
+  draw_broken_path(&b, &f0, "f0", COLOR_F0, time_s, c->f0_hz, voiced, n);
+  /* Voicing: one bar per run of voiced frames. */
+  svg_append(&b, "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"end\" "
+                 "fill=\"%s\">voiced</text>\n", AREA_LEFT - 8.0, VOICING_BOTTOM - 3.0,
+             COLOR_MUTED);
+  for (size_t i = 0; i < n;) {
+    if (!voiced[i]) {
+      i++;
+      continue;
+    }
+    size_t j = i;
+    while (j + 1 < n && voiced[j + 1]) j++;
+    double left = axis_x(&f0, fmax(time_s[i] - 0.5 * c->hop_s, 0.0));
+    double right = axis_x(&f0, fmin(time_s[j] + 0.5 * c->hop_s, duration_s));
+    svg_append(&b, "<rect class=\"voicing\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" "
+                   "height=\"%.2f\" fill=\"%s\"/>\n", left, VOICING_TOP, right - left,
+               VOICING_BOTTOM - VOICING_TOP, COLOR_VOICED);
+    i = j + 1;
+  }
+  draw_axes(&b, &level);
+  draw_broken_path(&b, &level, "loudness", COLOR_LEVEL, time_s, c->loudness_db, all, n);
+  svg_append(&b, "</svg>\n");
+  free(voiced);
+  free(all);
+  free(time_s);
   if (b.failed) {
     free(b.data);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");

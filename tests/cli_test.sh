@@ -65,6 +65,8 @@ cmp -s "$work/again.csv" "$work/again2.csv" && ok || bad "CSV not deterministic"
 [ "$(head -n 1 "$work/c.csv")" = "time_s,f0_hz,voiced_prob,loudness_db,feature" ] && ok ||
   bad "contour header: $(head -n 1 "$work/c.csv")"
 "$cli" contour "$wav" | cmp -s - "$work/c.csv" && ok || bad "contour to stdout differs"
+"$cli" contour "$wav" -o "$work/c2.csv" --plot "$work/c2.svg" && ok || bad "contour --plot"
+cmp -s "$work/c.csv" "$work/c2.csv" && grep -q '<path class="f0"' "$work/c2.svg" && ok || bad "contour --plot output"
 
 # Help and version.
 "$cli" --help | grep -q "intomo fit INPUT" && ok || bad "--help"
@@ -166,6 +168,7 @@ expect_error "--via outside" "via-point" "$wav" -- fit "$wav" -o "$work/out.glb"
 expect_error "--via garbage" "T1,T2" "--via" -- fit "$wav" -o "$work/out.glb" --via 0.5,,1
 expect_error "--k garbage" "area, free" "--k" -- fit "$wav" -o "$work/out.glb" --k -3
 expect_error "plot in missing dir" "cannot write" "$work/nodir/out.svg" -- fit "$wav" -o "$work/out.glb" --plot "$work/nodir/out.svg" --report "$work/out.json"
+expect_error "contour plot in missing dir" "cannot write" "$work/nodir/c.svg" -- contour "$wav" -o "$work/out.csv" --plot "$work/nodir/c.svg"
 expect_error "unknown option" "unknown option" "--bogus" -- fit "$wav" -o "$work/out.glb" --bogus
 expect_error "unknown command" "unknown command" "frobnicate" -- frobnicate "$wav"
 

@@ -425,7 +425,65 @@ static void test_errors(const fixture *f) {
                INTOMO_ERR_INVALID_ARGUMENT);
 }
 
+/* The contour plot: one F0 path broken at unvoiced frames, one voicing bar
+ * per voiced run, the level below, drawn where the data is. */
+static void test_contour_plot(void) {
+  enum { N = 120 };
+  double feature[N];
+  for (int i = 0; i < N; i++) feature[i] = 0.0;
+  intomo_contour c;
+  CHECK_STATUS(intomo_contour_from_feature(feature, N, 0.01, &c, NULL), INTOMO_OK);
+  /* Voiced 0.10-0.49 s and 0.60-1.09 s; F0 peaks (300 Hz) at 0.80 s. */
+  for (int i = 0; i < N; i++) {
+    int voiced = (i >= 10 && i < 50) || (i >= 60 && i < 110);
+    c.f0_hz[i] = voiced ? 200.0 + 100.0 * exp(-pow((i - 80) / 8.0, 2)) : 0.0;
+    c.loudness_db[i] = voiced ? -20.0 : -80.0;
+  }
+  c.active_first = 10;
+  c.active_last = 109;
+  c.floor_hz = 200.0;
+  intomo_bytes svg, again;
+  intomo_error err;
+  CHECK_STATUS(intomo_plot_contour_svg(&c, "take <1>", &svg, &err), INTOMO_OK);
+  char *s = svg_string(&svg);
+  CHECK(s != NULL);
+  if (s) {
+    CHECK(count_occurrences(s, "<path class=\"f0\"") == 1);
+    CHECK(count_occurrences(s, "<path class=\"loudness\"") == 1);
+    CHECK(count_occurrences(s, "class=\"voicing\"") == 2);
+    CHECK(count_occurrences(s, "<rect class=\"active\"") == 1);
+    CHECK_CONTAINS(s, "F0 (Hz)");
+    CHECK_CONTAINS(s, "level (dBFS)");
+    CHECK_CONTAINS(s, "time (s)");
+    CHECK_CONTAINS(s, "take &lt;1&gt;");
+    CHECK_CONTAINS(s, "F0 floor 200.0 Hz");
+    /* The F0 path: two runs (two M commands), its highest point at 0.80 s. */
+    const char *d = strstr(strstr(s, "<path class=\"f0\""), " d=\"");
+    size_t moves = 0;
+    for (const char *q = d + 4; *q && *q != '"'; q++) moves += *q == 'M';
+    CHECK(moves == 2);
+    double xs[256], ys[256];
+    size_t n = path_points(s, "f0", xs, ys, 256);
+    CHECK(n == 90);
+    size_t top = 0;
+    for (size_t i = 1; i < n; i++)
+      if (ys[i] < ys[top]) top = i;
+    axis_map x = axis_from_ticks(s, "tick-x");
+    CHECK(x.ticks >= 2);
+    CHECK_NEAR(x.a + x.b * xs[top], 0.80, 0.011);
+  }
+  free(s);
+  CHECK_STATUS(intomo_plot_contour_svg(&c, "take <1>", &again, NULL), INTOMO_OK);
+  CHECK(again.size == svg.size && memcmp(again.data, svg.data, svg.size) == 0);
+  intomo_bytes_destroy(&svg);
+  intomo_bytes_destroy(&again);
+  CHECK_STATUS(intomo_plot_contour_svg(NULL, NULL, &svg, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK(svg.data == NULL);
+  intomo_contour_destroy(&c);
+}
+
 int main(void) {
+  test_contour_plot();
   fixture f;
   int ready = fixture_create(&f);
   CHECK(ready);

@@ -101,6 +101,11 @@ intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
                                        double fps, intomo_bytes *csv,
                                        intomo_error *err);
 
+/* The contour as CSV, one row per frame:
+ * time_s,f0_hz,voiced_prob,loudness_db,feature (f0_hz 0 where unvoiced). */
+intomo_status intomo_export_contour_csv_memory(const intomo_contour *contour,
+                                               intomo_bytes *csv, intomo_error *err);
+
 /* Writes count files together: each goes to a temporary file beside its
  * path, and only when all are complete are they renamed into place. On
  * failure no path is changed and no temporary file is left. */

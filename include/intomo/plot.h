@@ -1,4 +1,4 @@
-/* intomo — the fit plot: k·P(t) against |V(t)|, as SVG. */
+/* intomo — plots as SVG: the fit (k·P(t) against |V(t)|) and the contour. */
 #ifndef INTOMO_PLOT_H
 #define INTOMO_PLOT_H
 
@@ -25,6 +25,14 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
                                   const intomo_segmentation *segmentation,
                                   const char *title, intomo_bytes *svg,
                                   intomo_error *err);
+
+/* Draws a contour: F0 in Hz over the input's time (voiced frames only), a
+ * bar under it for each run of voiced frames, the level in dBFS below, and
+ * the active region shaded; the subtitle gives the active region and the F0
+ * floor. title may be NULL. The caller owns *svg (intomo_bytes_destroy).
+ * Deterministic. */
+intomo_status intomo_plot_contour_svg(const intomo_contour *contour, const char *title,
+                                      intomo_bytes *svg, intomo_error *err);
 
 #ifdef __cplusplus
 }

@@ -11,7 +11,7 @@
 
 static const char USAGE[] =
     "usage: intomo fit INPUT -o CLIP.glb|CLIP.gltf [options]\n"
-    "       intomo contour INPUT [-o CONTOUR.csv] [analysis options]\n"
+    "       intomo contour INPUT [-o CONTOUR.csv] [--plot CONTOUR.svg] [analysis options]\n"
     "       intomo segment INPUT [--json] [analysis and segment options]\n"
     "       intomo --help | --version\n"
     "\n"
@@ -66,7 +66,8 @@ static const char USAGE[] =
     "valleys between them, which become the via-points; --json as JSON.\n"
     "\n"
     "contour writes time_s,f0_hz,voiced_prob,loudness_db,feature per frame\n"
-    "(f0_hz 0 where unvoiced) to CONTOUR.csv or standard output.\n"
+    "(f0_hz 0 where unvoiced) to CONTOUR.csv or standard output; --plot draws\n"
+    "F0, voicing and level.\n"
     "\n"
     "Coordinates: metres, +Y up, right-handed, the character faces +Z; the\n"
     "default start and target are a seated adult's right hand on a table\n"
@@ -331,43 +332,38 @@ static int load_contour(const cli_options *o, intomo_contour *contour, input_inf
   return 0;
 }
 
-static int run_contour(const cli_options *o) {
-  if (check_outputs(o)) return 1;
-  intomo_contour contour;
-  input_info info;
-  if (load_contour(o, &contour, &info)) return 1;
-  FILE *text = NULL;
-  char *data = NULL;
-  size_t size = 0;
-  text = open_memstream(&data, &size);
-  if (!text) {
-    intomo_contour_destroy(&contour);
-    return fail("%s: out of memory%s", o->input, "");
-  }
-  fprintf(text, "time_s,f0_hz,voiced_prob,loudness_db,feature\n");
-  for (size_t i = 0; i < contour.frame_count; i++)
-    fprintf(text, "%.6f,%.4f,%.4f,%.3f,%.6f\n", contour.time_s[i], contour.f0_hz[i],
-            contour.voiced_prob[i], contour.loudness_db[i], contour.feature[i]);
-  fclose(text);
-  intomo_contour_destroy(&contour);
-  int rc = 0;
-  if (o->output) {
-    intomo_bytes bytes = {(unsigned char *)data, size};
-    intomo_error err;
-    if (intomo_files_write_atomic(1, &o->output, &bytes, &err) != INTOMO_OK)
-      rc = fail("%s%s", err.message, "");
-  } else if (fwrite(data, 1, size, stdout) != size || fflush(stdout) != 0) {
-    rc = fail("standard output: %s%s", strerror(errno), "");
-  }
-  free(data);
-  return rc;
-}
-
 /* Writes bytes to standard output. */
 static int write_stdout(const intomo_bytes *bytes) {
   if (fwrite(bytes->data, 1, bytes->size, stdout) != bytes->size || fflush(stdout) != 0)
     return fail("standard output: %s%s", strerror(errno), "");
   return 0;
+}
+
+static int run_contour(const cli_options *o) {
+  if (check_outputs(o)) return 1;
+  intomo_contour contour;
+  input_info info;
+  if (load_contour(o, &contour, &info)) return 1;
+  intomo_error err;
+  intomo_bytes csv = {0}, svg = {0};
+  intomo_output_set outputs = {0};
+  int rc = 0;
+  if (intomo_export_contour_csv_memory(&contour, &csv, &err) != INTOMO_OK)
+    rc = fail("%s: %s", input_name(o), err.message);
+  if (rc == 0 && o->plot &&
+      (intomo_plot_contour_svg(&contour, input_name(o), &svg, &err) != INTOMO_OK ||
+       intomo_output_set_add(&outputs, o->plot, &svg, &err) != INTOMO_OK))
+    rc = fail("%s: %s", o->plot, err.message);
+  if (rc == 0 && o->output && intomo_output_set_add(&outputs, o->output, &csv, &err) != INTOMO_OK)
+    rc = fail("%s: %s", o->output, err.message);
+  if (rc == 0 && intomo_output_set_commit(&outputs, &err) != INTOMO_OK)
+    rc = fail("%s%s", err.message, "");
+  if (rc == 0 && !o->output) rc = write_stdout(&csv);
+  intomo_output_set_destroy(&outputs);
+  intomo_bytes_destroy(&csv);
+  intomo_bytes_destroy(&svg);
+  intomo_contour_destroy(&contour);
+  return rc;
 }
 
 static int run_segment(const cli_options *o) {
