@@ -40,6 +40,7 @@ add_library(intomo STATIC
   src/trajectory.c
   src/fit.c
   src/fit_ceres.cc
+  src/rig.c
   src/export.c
   src/gltf_write.cc
   src/plot.c

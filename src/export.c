@@ -109,6 +109,28 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
       via_times[i] = trajectory->knots[i + 1].time_s;
       memcpy(via_positions + 3 * i, trajectory->knots[i + 1].position_m, 3 * sizeof(double));
     }
+    intomo_arm arm;
+    intomo_arm_pose *poses = NULL;
+    double *shoulder = NULL, *elbow = NULL;
+    const int rigged = !options || options->rig == INTOMO_RIG_ARM;
+    if (options && options->rig != INTOMO_RIG_ARM && options->rig != INTOMO_RIG_NONE)
+      status = intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "glTF: unknown rig %d",
+                                (int)options->rig);
+    if (status == INTOMO_OK && rigged) {
+      if (options && options->arm) arm = *options->arm;
+      else intomo_arm_default(&arm);
+      poses = malloc(key_count * sizeof *poses);
+      shoulder = malloc(4 * key_count * sizeof *shoulder);
+      elbow = malloc(4 * key_count * sizeof *elbow);
+      if (!poses || !shoulder || !elbow)
+        status = intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
+      else
+        status = intomo_arm_solve_path(&arm, trajectory, times, key_count, poses, err);
+      for (size_t i = 0; status == INTOMO_OK && i < key_count; i++) {
+        memcpy(shoulder + 4 * i, poses[i].shoulder_rotation, 4 * sizeof(double));
+        memcpy(elbow + 4 * i, poses[i].elbow_rotation, 4 * sizeof(double));
+      }
+    }
     intomo_gltf_scene scene = {
         .key_count = key_count,
         .key_time_s = times,
@@ -126,7 +148,18 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
     };
     memcpy(scene.start_m, endpoints->start_m, sizeof scene.start_m);
     memcpy(scene.target_m, endpoints->target_m, sizeof scene.target_m);
-    status = intomo_gltf_write_memory(&scene, format, bin_uri, gltf, bin, err);
+    if (rigged && status == INTOMO_OK) {
+      scene.has_arm = 1;
+      memcpy(scene.shoulder_m, arm.shoulder_m, sizeof scene.shoulder_m);
+      scene.upper_arm_m = arm.upper_arm_m;
+      scene.forearm_m = arm.forearm_m;
+      scene.shoulder_rotation = shoulder;
+      scene.elbow_rotation = elbow;
+    }
+    if (status == INTOMO_OK) status = intomo_gltf_write_memory(&scene, format, bin_uri, gltf, bin, err);
+    free(poses);
+    free(shoulder);
+    free(elbow);
   }
   free(times);
   free(positions);

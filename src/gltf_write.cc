@@ -46,6 +46,16 @@ constexpr double kCupHeightM = 0.09;
 constexpr double kCupWallM = 0.003;
 constexpr double kCupBottomM = 0.004;
 constexpr int kCupSegments = 24;
+constexpr double kUpperArmRadiusM = 0.045;
+constexpr double kForearmRadiusM = 0.035;
+constexpr double kLimbRadiusTaper = 0.8;  // a limb's far end, relative to its near end
+constexpr int kLimbSegments = 16;
+// A simple seated torso and head beside the arm: a box from the seat to the
+// shoulders, centred on x = 0, and a sphere above it.
+constexpr double kTorsoWidthM = 0.34, kTorsoDepthM = 0.22;
+constexpr double kSeatHeightM = 0.50;
+constexpr double kHeadRadiusM = 0.10;
+constexpr double kPalmWidthM = 0.08, kPalmLengthM = 0.05, kPalmThicknessM = 0.025;
 
 // GLB lengths are uint32; stay well inside them.
 constexpr size_t kMaxBufferBytes = size_t(1) << 30;
@@ -140,6 +150,61 @@ Geometry make_sphere(double radius, int rings, int segments) {
   return g;
 }
 
+// A limb: a tapered cylinder from y = 0 (radius r0) down to y = -length
+// (radius r1), capped at both ends, so that it hangs from its joint.
+Geometry make_limb(double r0, double r1, double length) {
+  Geometry g;
+  const int n = kLimbSegments;
+  const double slope = (r0 - r1) / length;  // outward normal's y component, unnormalised
+  for (int j = 0; j <= n; ++j) {
+    const double theta = 2.0 * kPi * double(j) / double(n);
+    const double c = std::cos(theta), s = std::sin(theta);
+    g.vertex(r0 * c, 0.0, r0 * s, c, slope, s);
+    g.vertex(r1 * c, -length, r1 * s, c, slope, s);
+  }
+  for (int j = 0; j < n; ++j) {
+    const uint16_t a = uint16_t(2 * j), b = uint16_t(2 * j + 1);
+    const uint16_t c = uint16_t(2 * j + 2), d = uint16_t(2 * j + 3);
+    g.triangle(a, b, d);
+    g.triangle(a, d, c);
+  }
+  for (int end = 0; end < 2; ++end) {
+    const double y = end ? -length : 0.0, r = end ? r1 : r0, ny = end ? -1.0 : 1.0;
+    const uint16_t centre = g.vertex(0.0, y, 0.0, 0.0, ny, 0.0);
+    const uint16_t first = uint16_t(g.position.size() / 3);
+    for (int j = 0; j < n; ++j) {
+      const double theta = 2.0 * kPi * double(j) / double(n);
+      g.vertex(r * std::cos(theta), y, r * std::sin(theta), 0.0, ny, 0.0);
+    }
+    for (int j = 0; j < n; ++j)
+      g.triangle(centre, uint16_t(first + j), uint16_t(first + (j + 1) % n));
+  }
+  return g;
+}
+
+// An axis-aligned box centred on the origin, one normal per face.
+Geometry make_box(double sx, double sy, double sz) {
+  Geometry g;
+  const double h[3] = {0.5 * sx, 0.5 * sy, 0.5 * sz};
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int sign = -1; sign <= 1; sign += 2) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      uint16_t corner[4];
+      for (int k = 0; k < 4; ++k) {
+        double p[3], n[3] = {0.0, 0.0, 0.0};
+        p[axis] = sign * h[axis];
+        p[u] = (k == 1 || k == 2 ? 1 : -1) * h[u];
+        p[v] = (k >= 2 ? 1 : -1) * h[v];
+        n[axis] = sign;
+        corner[k] = g.vertex(p[0], p[1], p[2], n[0], n[1], n[2]);
+      }
+      g.triangle(corner[0], corner[1], corner[2]);
+      g.triangle(corner[0], corner[2], corner[3]);
+    }
+  }
+  return g;
+}
+
 // An open cup centred on the origin: outer and inner walls, a rim, and a
 // bottom with an outer (downward) and an inner (upward) face.
 Geometry make_cup() {
@@ -221,7 +286,9 @@ struct Builder {
     a.byteOffset = 0;
     a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
     a.count = count;
-    a.type = components == 1 ? TINYGLTF_TYPE_SCALAR : TINYGLTF_TYPE_VEC3;
+    a.type = components == 1   ? TINYGLTF_TYPE_SCALAR
+             : components == 4 ? TINYGLTF_TYPE_VEC4
+                               : TINYGLTF_TYPE_VEC3;
     a.name = name;
     a.minValues.assign(size_t(components), std::numeric_limits<double>::infinity());
     a.maxValues.assign(size_t(components), -std::numeric_limits<double>::infinity());
@@ -290,16 +357,37 @@ struct Builder {
     return int(model.meshes.size() - 1);
   }
 
+  // A node; a scene root when parent < 0, else the parent's child.
   int add_node(const std::string &name, int mesh,
-               const std::vector<double> &translation) {
+               const std::vector<double> &translation, int parent = -1) {
     tinygltf::Node node;
     node.name = name;
     node.mesh = mesh;
     node.translation = translation;
     model.nodes.push_back(node);
     const int index = int(model.nodes.size() - 1);
-    model.scenes[0].nodes.push_back(index);
+    if (parent < 0)
+      model.scenes[0].nodes.push_back(index);
+    else
+      model.nodes[size_t(parent)].children.push_back(index);
     return index;
+  }
+
+  // Adds a LINEAR channel animating node's path ("translation", "rotation")
+  // with the given key times accessor and values.
+  void add_channel(tinygltf::Animation *animation, int node, const std::string &path,
+                   int input, const std::vector<float> &values, int components,
+                   const std::string &name) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = add_float_accessor(values, components, 0, name);
+    sampler.interpolation = "LINEAR";
+    animation->samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = int(animation->samplers.size() - 1);
+    channel.target_node = node;
+    channel.target_path = path;
+    animation->channels.push_back(channel);
   }
 };
 
@@ -440,6 +528,22 @@ intomo_status check_scene(const intomo_gltf_scene *scene, intomo_error *err) {
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                               "glTF export: a hand position overflows float32");
   }
+  if (scene->has_arm) {
+    if (!scene->shoulder_rotation || !scene->elbow_rotation ||
+        !all_finite(scene->shoulder_rotation, 4 * n) || !all_finite(scene->elbow_rotation, 4 * n) ||
+        !all_finite(scene->shoulder_m, 3) || !(scene->upper_arm_m > 0.0) ||
+        !(scene->forearm_m > 0.0) || !std::isfinite(scene->upper_arm_m + scene->forearm_m))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "glTF export: the arm's joints or rotations are missing or not "
+                              "finite");
+    for (size_t i = 0; i < 2 * n; ++i) {
+      const double *q = (i < n ? scene->shoulder_rotation : scene->elbow_rotation) + 4 * (i % n);
+      const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+      if (!(std::fabs(norm - 1.0) < 1e-6))
+        return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                                "glTF export: an arm rotation is not a unit quaternion");
+    }
+  }
   return INTOMO_OK;
 }
 
@@ -467,6 +571,30 @@ tinygltf::Value report_extras(const intomo_gltf_scene *scene) {
     via.emplace_back(scene->via_time_s[i]);
   o["via_time_s"] = tinygltf::Value(std::move(via));
   return tinygltf::Value(std::move(o));
+}
+
+// Rotations as float32 quaternions, renormalised after the cast (validators
+// check unit length on the stored values) and sign-continuous.
+std::vector<float> unit_quaternions(const double *q, size_t count) {
+  std::vector<float> out(4 * count);
+  for (size_t i = 0; i < count; ++i) {
+    double sum = 0.0;
+    for (size_t k = 0; k < 4; ++k) sum += q[4 * i + k] * q[4 * i + k];
+    double scale = 1.0 / std::sqrt(sum);
+    if (i > 0) {
+      double dot = 0.0;
+      for (size_t k = 0; k < 4; ++k) dot += q[4 * i + k] * double(out[4 * (i - 1) + k]);
+      if (dot < 0.0) scale = -scale;
+    }
+    float f[4], norm = 0.0f;
+    for (size_t k = 0; k < 4; ++k) {
+      f[k] = float(q[4 * i + k] * scale);
+      norm += f[k] * f[k];
+    }
+    norm = std::sqrt(norm);
+    for (size_t k = 0; k < 4; ++k) out[4 * i + k] = f[k] / norm;
+  }
+  return out;
 }
 
 tinygltf::Model build_model(const intomo_gltf_scene *scene) {
@@ -533,19 +661,59 @@ tinygltf::Model build_model(const intomo_gltf_scene *scene) {
     m.nodes[size_t(node)].extras = tinygltf::Value(std::move(extras));
   }
 
+  int shoulder = -1, elbow = -1;
+  if (scene->has_arm) {
+    const double l1 = scene->upper_arm_m, l2 = scene->forearm_m;
+    const int body = b.add_material("Body", 0.35, 0.45, 0.60, 0.0, 0.7);
+    const int torso_mesh = b.add_triangle_mesh(
+        "Torso",
+        b.add_geometry(make_box(kTorsoWidthM, scene->shoulder_m[1] - kSeatHeightM, kTorsoDepthM),
+                       "Torso"),
+        body);
+    const int head_mesh =
+        b.add_triangle_mesh("Head", b.add_geometry(make_sphere(kHeadRadiusM, 10, 16), "Head"), skin);
+    const int upper_mesh = b.add_triangle_mesh(
+        "UpperArm",
+        b.add_geometry(make_limb(kUpperArmRadiusM, kUpperArmRadiusM * kLimbRadiusTaper, l1),
+                       "UpperArm"),
+        body);
+    const int fore_mesh = b.add_triangle_mesh(
+        "Forearm",
+        b.add_geometry(make_limb(kForearmRadiusM, kForearmRadiusM * kLimbRadiusTaper, l2),
+                       "Forearm"),
+        skin);
+    const double torso_z = scene->shoulder_m[2] - 0.5 * kTorsoDepthM + kUpperArmRadiusM;
+    b.add_node("Torso", torso_mesh,
+               {0.0, 0.5 * (scene->shoulder_m[1] + kSeatHeightM), torso_z});
+    b.add_node("Head", head_mesh,
+               {0.0, scene->shoulder_m[1] + 0.06 + kHeadRadiusM, torso_z});
+    shoulder = b.add_node("Shoulder", -1,
+                          {scene->shoulder_m[0], scene->shoulder_m[1], scene->shoulder_m[2]});
+    b.add_node("UpperArm", upper_mesh, {}, shoulder);
+    elbow = b.add_node("Elbow", -1, {0.0, -l1, 0.0}, shoulder);
+    b.add_node("Forearm", fore_mesh, {}, elbow);
+    const int palm_mesh = b.add_triangle_mesh(
+        "Palm", b.add_geometry(make_box(kPalmWidthM, kPalmLengthM, kPalmThicknessM), "Palm"),
+        skin);
+    b.add_node("Wrist", palm_mesh, {0.0, -l2, 0.0}, elbow);
+  }
+
   // Animation data last, in views with neither byteStride nor target.
-  tinygltf::AnimationSampler sampler;
-  sampler.input = b.add_float_accessor(times, 1, 0, "Reach times");
-  sampler.output = b.add_float_accessor(positions, 3, 0, "Reach hand translation");
-  sampler.interpolation = "LINEAR";
-  tinygltf::AnimationChannel channel;
-  channel.sampler = 0;
-  channel.target_node = hand;
-  channel.target_path = "translation";
   tinygltf::Animation animation;
   animation.name = "Reach";
-  animation.samplers.push_back(sampler);
-  animation.channels.push_back(channel);
+  const int input = b.add_float_accessor(times, 1, 0, "Reach times");
+  b.add_channel(&animation, hand, "translation", input, positions, 3, "Reach hand translation");
+  if (scene->has_arm) {
+    b.add_channel(&animation, shoulder, "rotation", input,
+                  unit_quaternions(scene->shoulder_rotation, n), 4, "Reach shoulder rotation");
+    b.add_channel(&animation, elbow, "rotation", input,
+                  unit_quaternions(scene->elbow_rotation, n), 4, "Reach elbow rotation");
+    // The rest pose is the first key's, so a viewer that ignores the
+    // animation still shows an arm on the hand.
+    m.nodes[size_t(shoulder)].rotation.assign(scene->shoulder_rotation,
+                                              scene->shoulder_rotation + 4);
+    m.nodes[size_t(elbow)].rotation.assign(scene->elbow_rotation, scene->elbow_rotation + 4);
+  }
   animation.extras = report_extras(scene);
   m.animations.push_back(animation);
 

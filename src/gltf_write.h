@@ -21,6 +21,13 @@ typedef struct intomo_gltf_scene {
   size_t via_count;
   const double *via_time_s;      /* via_count motion times */
   const double *via_position_m;  /* 3 * via_count */
+  /* The arm (has_arm 0 leaves it out): joints at rest along -Y, per-key
+   * rotations from intomo_arm_solve_path. */
+  int has_arm;
+  double shoulder_m[3];
+  double upper_arm_m, forearm_m;
+  const double *shoulder_rotation; /* 4 * key_count, x y z w */
+  const double *elbow_rotation;    /* 4 * key_count, x y z w */
   /* extras: numbers from the fit report */
   const char *intomo_version;
   const char *input_name;        /* may be NULL */

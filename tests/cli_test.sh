@@ -36,7 +36,13 @@ done
 # Explicit start, target, fps and .gltf output.
 wav=${samples[0]}
 if "$cli" fit "$wav" -o "$work/x.gltf" --csv "$work/x.csv" --start 0,1,0 --target 0.3,1.1,0.4 \
-     --fps 30 -q; then ok; else bad "fit with --start/--target/--fps"; fi
+     --fps 30 --rig none -q; then ok; else bad "fit with --start/--target/--fps"; fi
+grep -q '"Shoulder"' "$work/x.gltf" && bad "--rig none still wrote an arm" || ok
+# The arm: in the clip by default, a target beyond its reach is refused.
+"$cli" fit "$wav" -o "$work/arm.gltf" -q && grep -q '"name": "Shoulder"' "$work/arm.gltf" &&
+  grep -q '"name": "Wrist"' "$work/arm.gltf" && ok || bad "the default clip has no arm"
+"$cli" fit "$wav" -o "$work/arm2.glb" --shoulder 0,1,0.3 --upper-arm 0.35 --forearm 0.3 \
+  --start 0,0.8,0.5 --target 0.1,0.9,0.7 -q && ok || bad "--shoulder/--upper-arm/--forearm"
 [ -s "$work/x.gltf" ] && [ -s "$work/x.bin" ] && ok || bad "x.gltf + x.bin not written"
 check_ends "$work/x.csv" 0 1 0 0.3 1.1 0.4 && ok || bad "x.csv ends"
 rows=$(($(wc -l < "$work/x.csv") - 1))
@@ -169,6 +175,9 @@ expect_error "--via garbage" "T1,T2" "--via" -- fit "$wav" -o "$work/out.glb" --
 expect_error "--k garbage" "area, free" "--k" -- fit "$wav" -o "$work/out.glb" --k -3
 expect_error "plot in missing dir" "cannot write" "$work/nodir/out.svg" -- fit "$wav" -o "$work/out.glb" --plot "$work/nodir/out.svg" --report "$work/out.json"
 expect_error "contour plot in missing dir" "cannot write" "$work/nodir/c.svg" -- contour "$wav" -o "$work/out.csv" --plot "$work/nodir/c.svg"
+expect_error "target beyond the arm" "beyond the arm's reach" "$wav" -- fit "$wav" -o "$work/out.glb" --target 0,1,1
+expect_error "bad arm" "upper arm" "--upper-arm" -- fit "$wav" -o "$work/out.glb" --upper-arm 5
+expect_error "bad rig" "arm or none" "--rig" -- fit "$wav" -o "$work/out.glb" --rig legs
 expect_error "unknown option" "unknown option" "--bogus" -- fit "$wav" -o "$work/out.glb" --bogus
 expect_error "unknown command" "unknown command" "frobnicate" -- frobnicate "$wav"
 

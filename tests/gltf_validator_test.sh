@@ -4,7 +4,7 @@
 # usage: bash tests/gltf_validator_test.sh PATH_TO_intomo_cli SOURCE_DIR BUILD_DIR
 #
 # For every SOURCE_DIR/samples/*.wav it writes NAME.glb and NAME.gltf (+
-# NAME.bin) into a fresh directory under BUILD_DIR, then validates each file
+# NAME.bin), with the arm rig and without (--rig none), into a fresh directory under BUILD_DIR, then validates each file
 # with tests/node/validate.mjs (0 errors, 0 warnings, 0 infos, and an animation
 # "Reach" on node "Hand"). The directory is removed when everything passes and
 # kept, for a look, when something fails.
@@ -52,7 +52,8 @@ to_validate=()
 # Writes one clip; on success queues it for the validator.
 write_clip() {
   local sample=$1 clip=$2 log="$2.log" status
-  "$cli" fit "$sample" -o "$clip" >"$log" 2>&1
+  shift 2
+  "$cli" fit "$sample" -o "$clip" "$@" >"$log" 2>&1
   status=$?
   if [ "$status" -ne 0 ]; then
     echo "FAIL $clip: intomo fit exited with status $status:"
@@ -77,6 +78,8 @@ for sample in "${samples[@]}"; do
   name=$(basename "$sample" .wav)
   write_clip "$sample" "$tmp/$name.glb"
   write_clip "$sample" "$tmp/$name.gltf"
+  write_clip "$sample" "$tmp/$name-norig.glb" --rig none
+  write_clip "$sample" "$tmp/$name-norig.gltf" --rig none
 done
 
 for clip in "${to_validate[@]}"; do

@@ -105,7 +105,7 @@ static void test_gltf_memory(void) {
   intomo_contour c;
   make_motion(&t, &e, &r, &c);
   intomo_bytes glb, bin;
-  intomo_clip_options o = {30.0, "take.wav"};
+  intomo_clip_options o = {30.0, "take.wav", INTOMO_RIG_ARM, NULL};
   CHECK_STATUS(intomo_export_gltf_memory(&t, &e, &r, &o, INTOMO_GLTF_BINARY, NULL, &glb, &bin,
                                          NULL),
                INTOMO_OK);

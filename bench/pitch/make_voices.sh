@@ -20,6 +20,11 @@
 #          the whole file (padding and gaps included), one seed per file
 #   low    70-110 Hz (glides of up to 7.5 st in 150 ms)
 #   high   250-400 Hz baselines; accents and glides reach up to 570 Hz
+#   consonants  mid voices 110-250 Hz with unvoiced consonants (--fricative,
+#          truth F0 0) before, between (in a --gap) and after the voiced parts,
+#          at -12..0 dB re the voice RMS: sh, s, f, h and the stops t, p, k
+#          ("sh-UUU-p", "s-OO-t", "h-AA", "UU-sh-UU", ...); three of them with
+#          white noise at 10 dB SNR, two at 44.1 kHz
 # Everything is deterministic: the same synth gives the same bytes.
 set -euo pipefail
 
@@ -30,7 +35,7 @@ fi
 synth=$1
 out=$2
 [[ -x $synth ]] || { echo "$0: $synth is not executable" >&2; exit 1; }
-mkdir -p "$out"/{clean,noisy,low,high,timing,f0}
+mkdir -p "$out"/{clean,noisy,low,high,consonants,timing,f0}
 : >"$out/corpus.tsv"
 
 # track NAME T0:F0 T1:F1 ...  writes f0/NAME.csv (times from the voiced onset;
@@ -123,6 +128,26 @@ high=(
 for entry in "${high[@]}"; do
   # shellcheck disable=SC2086
   voice high "${entry%%|*}" ${entry#*|}
+done
+
+# --- consonants: unvoiced consonants next to mid voices ----------------------
+# --fricative T:W:KIND[:DB], T from the voiced onset (< 0: in the padding
+# before it); stops: W is the burst and its aspiration, after a closure.
+consonants=(
+  "k01|--rate 22050 --vowel u --duration 1.0 --pad-before 0.35 --pad-after 0.3 --base-hz 150 --accent 0.4:3:0.25 --fricative -0.25:0.25:sh --fricative 1.08:0.07:p"
+  "k02|--rate 44100 --vowel o --duration 1.1 --pad-before 0.3 --pad-after 0.3 --base-hz 200 --end-hz 170 --fricative -0.22:0.22:s --fricative 1.18:0.08:t"
+  "k03|--rate 22050 --vowel a --duration 1.2 --pad 0.3 --base-hz 120 --accent 0.5:4:0.3 --fricative -0.18:0.18:h"
+  "k04|--rate 22050 --vowel u --duration 1.8 --pad 0.25 --base-hz 180 --end-hz 150 --accent 0.3:3:0.2 --accent 1.3:2:0.25 --gap 0.7:0.25 --fricative 0.7:0.25:sh"
+  "k05|--rate 22050 --vowel a --duration 1.8 --pad-before 0.25 --pad-after 0.35 --base-hz 140 --accent 0.4:4:0.25 --accent 1.3:-2:0.3 --gap 0.8:0.2 --fricative 0.8:0.2:s:-3 --fricative 1.83:0.2:f"
+  "k06|--rate 22050 --vowel i --duration 1.2 --pad-before 0.3 --pad-after 0.35 --base-hz 230 --end-hz 200 --fricative -0.25:0.25:f:-6 --fricative 1.2:0.3:sh:0"
+  "k07|--rate 44100 --vowel u --duration 2.0 --pad 0.25 --base-hz 110 --end-hz 125 --accent 1.0:4:0.3 --gap 0.6:0.15 --fricative 0.68:0.07:t --gap 1.3:0.15 --fricative 1.38:0.07:k"
+  "k08|--rate 22050 --vowel u --duration 1.0 --pad-before 0.35 --pad-after 0.3 --base-hz 150 --accent 0.4:3:0.25 --fricative -0.25:0.25:sh --fricative 1.08:0.07:p --noise-snr-db 10 --seed 31"
+  "k09|--rate 22050 --vowel u --duration 1.8 --pad 0.25 --base-hz 180 --end-hz 150 --accent 0.3:3:0.2 --accent 1.3:2:0.25 --gap 0.7:0.25 --fricative 0.7:0.25:sh --noise-snr-db 10 --seed 32"
+  "k10|--rate 22050 --vowel a --duration 2.0 --pad 0.3 --base-hz 250 --end-hz 200 --fricative -0.25:0.25:s --gap 1.0:0.25 --fricative 1.0:0.25:sh --fricative 2.0:0.2:h:-6 --noise-snr-db 10 --seed 33"
+)
+for entry in "${consonants[@]}"; do
+  # shellcheck disable=SC2086
+  voice consonants "${entry%%|*}" ${entry#*|}
 done
 
 # --- timing: 10.0 s at 44.1 kHz, accents and glides, two gaps ---------------

@@ -32,7 +32,7 @@ mkdir -p "$out"
 out=$(realpath "$out")
 runs=${RUNS:-11}
 warmup=${WARMUP:-2}
-groups=(clean noisy low high)
+groups=(clean noisy low high consonants)
 
 have() { command -v "$1" >/dev/null 2>&1; }
 note() { echo "$*" >&2; }

@@ -6,6 +6,7 @@
 
 #include "intomo/contour.h"
 #include "intomo/fit.h"
+#include "intomo/rig.h"
 #include "intomo/status.h"
 #include "intomo/trajectory.h"
 
@@ -26,10 +27,17 @@ typedef enum intomo_gltf_format {
   INTOMO_GLTF_TEXT        /* .gltf JSON plus a .bin buffer beside it */
 } intomo_gltf_format;
 
+typedef enum intomo_rig_kind {
+  INTOMO_RIG_ARM = 0, /* a seated figure's right arm whose wrist follows the hand */
+  INTOMO_RIG_NONE     /* the hand, the cup and the path only */
+} intomo_rig_kind;
+
 /* Clip options. Zero in any field means its default. */
 typedef struct intomo_clip_options {
   double fps;              /* key rate; default 60, range 1 .. 1000 */
   const char *input_name;  /* written into the clip's extras; may be NULL */
+  intomo_rig_kind rig;     /* default INTOMO_RIG_ARM */
+  const intomo_arm *arm;   /* the arm; NULL: intomo_arm_default */
 } intomo_clip_options;
 
 /* The key rate a clip uses for `fps` (0: the default, 60). */
@@ -44,7 +52,10 @@ intomo_status intomo_clip_key_times(double duration_s, double fps,
 
 /* Builds the glTF clip in memory: a Hand node animated in translation
  * (animation "Reach", LINEAR keys), a Target node with a cup mesh at the
- * target. INTOMO_GLTF_BINARY fills *gltf with a GLB and leaves *bin empty;
+ * target, Start, Path and ViaN markers and, with the arm rig, Torso, Head
+ * and the joints Shoulder > Elbow > Wrist animated in rotation so that the
+ * wrist is on the hand at every key (docs/clip.md). A key out of the arm's
+ * reach is an INTOMO_ERR_INVALID_ARGUMENT naming its time. INTOMO_GLTF_BINARY fills *gltf with a GLB and leaves *bin empty;
  * INTOMO_GLTF_TEXT fills *gltf with JSON whose buffer uri is bin_uri and
  * *bin with that buffer. The caller owns both (intomo_bytes_destroy). */
 intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,

@@ -8,6 +8,7 @@
 #include "intomo/segment.h"
 #include "intomo/trajectory.h"
 #include "intomo/fit.h"
+#include "intomo/rig.h"
 #include "intomo/export.h"
 #include "intomo/plot.h"
 #include "intomo/report.h"

@@ -40,6 +40,11 @@ static const char USAGE[] =
     "                         default: the hand comes to rest at the target\n"
     "  --duration S           motion duration in seconds (default: the voiced part's)\n"
     "  --fps N                animation keys per second, 1..1000 (default 60)\n"
+    "  --rig arm|none         arm (default): a seated figure whose right arm reaches,\n"
+    "                         the wrist on the hand by two-bone IK; none: hand only\n"
+    "  --shoulder X,Y,Z       the right shoulder joint (default -0.19,1.02,0.05)\n"
+    "  --upper-arm M, --forearm M  segment lengths (default 0.31 and 0.27 m); a path\n"
+    "                         beyond the arm's reach is an error\n"
     "  --jerk-weight W        smoothness: each segment's jerk integral is weighted\n"
     "                         by W * h^4, h the segment's duration (default 1e-5)\n"
     "  -q, --quiet            print nothing but errors\n"
@@ -89,6 +94,8 @@ typedef struct cli_options {
   int via_given;
   double via_time_s[CLI_MAX_VIA];
   intomo_segment_options segment;
+  intomo_rig_kind rig;
+  intomo_arm arm;
   intomo_fit_endpoints endpoints;
   intomo_fit_options fit;
   intomo_contour_options contour;
@@ -156,7 +163,8 @@ static int is_value_option(const char *arg) {
   static const char *const names[] = {
       "-o", "--output", "--csv", "--report", "--plot", "--start", "--target",
       "--start-velocity", "--feature", "--duration", "--fps", "--jerk-weight", "--f0-min",
-      "--f0-max", "--hop", "--max-gap", "--segments", "--via", "--k", "--min-prominence",
+      "--f0-max", "--hop", "--max-gap", "--segments", "--rig", "--shoulder", "--upper-arm",
+      "--forearm", "--via", "--k", "--min-prominence",
       "--min-prominence-fraction", "--min-distance", "--min-segment"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
@@ -167,6 +175,7 @@ static int is_value_option(const char *arg) {
 static int parse_arguments(int argc, char **argv, cli_options *o) {
   memset(o, 0, sizeof *o);
   intomo_fit_endpoints_default(&o->endpoints);
+  intomo_arm_default(&o->arm);
   o->command = argv[1];
   for (int i = 2; i < argc; i++) {
     const char *arg = argv[i];
@@ -228,6 +237,13 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       } else {
         return fail("--k %s: expected area, free or a speed scale > 0 in m/s%s", value, "");
       }
+    } else if (strcmp(arg, "--rig") == 0) {
+      if (strcmp(value, "arm") == 0) o->rig = INTOMO_RIG_ARM;
+      else if (strcmp(value, "none") == 0) o->rig = INTOMO_RIG_NONE;
+      else return fail("--rig %s: expected arm or none%s", value, "");
+    } else if (strcmp(arg, "--shoulder") == 0) {
+      if (!parse_vector(value, o->arm.shoulder_m))
+        return fail("--shoulder %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--start") == 0) {
       if (!parse_vector(value, o->endpoints.start_m))
         return fail("--start %s: not three numbers X,Y,Z%s", value, "");
@@ -262,6 +278,10 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     } else if (strcmp(arg, "--hop") == 0) {
       if (!(number > 0.0)) return fail("--hop %s: must be greater than 0%s", value, "");
       o->contour.hop_s = number;
+    } else if (strcmp(arg, "--upper-arm") == 0) {
+      o->arm.upper_arm_m = number;
+    } else if (strcmp(arg, "--forearm") == 0) {
+      o->arm.forearm_m = number;
     } else if (strcmp(arg, "--max-gap") == 0) {
       if (!(number > 0.0)) return fail("--max-gap %s: must be greater than 0%s", value, "");
       o->contour.max_gap_s = number;
@@ -283,6 +303,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     }
     if (takes_value) i++;
   }
+  intomo_error arm_error;
+  if (o->rig == INTOMO_RIG_ARM && intomo_arm_check(&o->arm, &arm_error) != INTOMO_OK)
+    return fail("%s (--shoulder, --upper-arm, --forearm)%s", arm_error.message, "");
   if (o->via_given && o->segment.segment_count > 0)
     return fail("--via and --segments %s: give one or the other%s", "N", "");
   if (!o->input) return fail("%s: no INPUT given (a path, or - for standard input)%s",
@@ -409,12 +432,17 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
                              const input_info *info) {
   intomo_error err;
   intomo_output_set outputs = {0};
-  intomo_clip_options clip = {o->fps, input_name(o)};
+  intomo_clip_options clip = {o->fps, input_name(o), o->rig, &o->arm};
   intomo_bytes bytes = {0};
   int rc = 0;
   if (intomo_export_gltf_add(&outputs, o->output, trajectory, &o->endpoints, report, &clip,
-                             &err) != INTOMO_OK)
-    rc = fail("%s%s", err.message, "");
+                             &err) != INTOMO_OK) {
+    if (strstr(err.message, "arm"))
+      rc = fail("%s: %s; move --start/--target or --shoulder, lengthen --upper-arm/--forearm, "
+                "or use --rig none", input_name(o), err.message);
+    else
+      rc = fail("%s%s", err.message, "");
+  }
   if (rc == 0 && o->csv &&
       (intomo_export_csv_memory(trajectory, contour, report, o->fps, &bytes, &err) != INTOMO_OK ||
        intomo_output_set_add(&outputs, o->csv, &bytes, &err) != INTOMO_OK))

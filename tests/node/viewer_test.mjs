@@ -1,0 +1,509 @@
+// Plays intomo's clips in three.js GLTFLoader inside headless Chromium and
+// checks the motion a viewer shows against the trajectory CSV the CLI wrote.
+//
+// usage: node viewer_test.mjs --build-dir DIR [--require-rig] [options]
+//                             CLIP.glb:TRAJ.csv ...
+//
+// For each CLIP (a .glb, or a .gltf with its .bin beside it) and its TRAJ.csv
+// (columns time_s,audio_time_s,x,y,z,... one row per animation key) it checks:
+//   - the clip loads, has the animation "Reach" and a LINEAR track on
+//     Hand.position;
+//   - Reach's duration equals the CSV's last time_s (--duration-tol, 1e-4 s);
+//   - Hand's world position at t = 0 is the CSV's first row (the start), at
+//     t = T its last row (the target), and at --interior (10) evenly spaced
+//     interior times the CSV linearly interpolated there, and at each CSV
+//     row's time_s that row (--tol-mm, 1 mm);
+//   - the arm rig, when nodes Shoulder, Elbow, Wrist exist (skipped when none
+//     does; a failure when only some do, or when none does under
+//     --require-rig): the chain Shoulder > Elbow > Wrist, rotation tracks on
+//     Shoulder and Elbow, the Wrist on Hand within --tol-mm at all those
+//     times, constant bone lengths, and the elbow's interior angle (between
+//     Elbow->Shoulder and Elbow->Wrist; 180 deg is a straight arm) within
+//     [--elbow-min-deg 30, --elbow-max-deg 180];
+//   - a frame rendered at mid-motion is not blank: more than --min-ink
+//     (0.5 %) of its pixels differ from the background. The screenshot goes
+//     to DIR/viewer/NAME-mid.png (NAME-gltf-mid.png for a .gltf clip).
+// It prints one line per check (PASS, FAIL or SKIP) and finally
+// "viewer: N passed, N failed, N skipped".
+//
+// Exit status: 0 all checks pass, 1 some check fails, 2 usage or setup
+// problem (chromium, playwright-core or three missing, a file unreadable).
+//
+// The page (viewer.html) and three.js (node_modules/three) are served by a
+// small HTTP server on 127.0.0.1 at an ephemeral port; the browser is kept
+// off every other address.
+
+import http from 'node:http';
+import { access, mkdir, mkdtemp, readFile, rm, constants } from 'node:fs/promises';
+import os from 'node:os';
+import path from 'node:path';
+import process from 'node:process';
+import { fileURLToPath } from 'node:url';
+
+const HERE = path.dirname(fileURLToPath(import.meta.url));
+const THREE_DIR = path.join(HERE, 'node_modules', 'three');
+const USAGE = 'usage: node viewer_test.mjs --build-dir DIR [--require-rig] [--chromium PATH]\n'
+  + '  [--tol-mm MM] [--duration-tol S] [--interior N] [--elbow-min-deg D] [--elbow-max-deg D]\n'
+  + '  [--min-ink FRACTION] CLIP.glb:TRAJ.csv ...';
+const CHROMIUM_ARGS = [
+  '--headless', '--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync',
+  '--no-first-run', '--disable-gpu',
+];
+const RIG = ['Shoulder', 'Elbow', 'Wrist'];
+const WIDTH = 640;
+const HEIGHT = 480;
+const OVERALL_TIMEOUT_MS = 120000;
+
+class SetupError extends Error {}
+
+function parseArgs(argv) {
+  const opt = {
+    buildDir: null, requireRig: false, chromium: '/usr/bin/chromium',
+    tolMm: 1, durationTol: 1e-4, interior: 10, elbowMinDeg: 30, elbowMaxDeg: 180,
+    minInk: 0.005, clips: [],
+  };
+  const num = (name, v) => {
+    const x = Number(v);
+    if (v === undefined || !Number.isFinite(x)) throw new SetupError(`${name} needs a number`);
+    return x;
+  };
+  for (let i = 0; i < argv.length; i++) {
+    const a = argv[i];
+    switch (a) {
+      case '--build-dir': opt.buildDir = argv[++i]; break;
+      case '--require-rig': opt.requireRig = true; break;
+      case '--chromium': opt.chromium = argv[++i]; break;
+      case '--tol-mm': opt.tolMm = num(a, argv[++i]); break;
+      case '--duration-tol': opt.durationTol = num(a, argv[++i]); break;
+      case '--interior': opt.interior = num(a, argv[++i]); break;
+      case '--elbow-min-deg': opt.elbowMinDeg = num(a, argv[++i]); break;
+      case '--elbow-max-deg': opt.elbowMaxDeg = num(a, argv[++i]); break;
+      case '--min-ink': opt.minInk = num(a, argv[++i]); break;
+      case '-h': case '--help': console.log(USAGE); process.exit(0); break;
+      default: {
+        if (a.startsWith('-')) throw new SetupError(`unknown option ${a}`);
+        const k = a.lastIndexOf(':');
+        if (k <= 0 || k === a.length - 1) throw new SetupError(`${a}: expected CLIP:TRAJ.csv`);
+        const clip = path.resolve(a.slice(0, k));
+        const csv = path.resolve(a.slice(k + 1));
+        const ext = path.extname(clip).toLowerCase();
+        if (ext !== '.glb' && ext !== '.gltf') throw new SetupError(`${clip}: not a .glb or .gltf`);
+        opt.clips.push({ clip, csv, ext });
+      }
+    }
+  }
+  if (!opt.buildDir) throw new SetupError('--build-dir DIR is required');
+  if (!opt.chromium) throw new SetupError('--chromium needs a PATH');
+  if (opt.clips.length === 0) throw new SetupError('no CLIP:TRAJ.csv given');
+  if (!Number.isInteger(opt.interior) || opt.interior < 1) {
+    throw new SetupError('--interior needs a positive integer');
+  }
+  return opt;
+}
+
+// ---------------------------------------------------------------- the CSV
+
+// Rows of TRAJ.csv as {t, p: [x, y, z]}; throws Error with the reason.
+function parseTrajectory(text, file) {
+  const lines = text.split(/\r?\n/).filter((l) => l.trim() !== '');
+  if (lines.length < 2) throw new Error(`${file}: fewer than 2 lines`);
+  const header = lines[0].split(',').map((s) => s.trim());
+  const col = (name) => {
+    const i = header.indexOf(name);
+    if (i < 0) throw new Error(`${file}: no column ${name} in header "${lines[0]}"`);
+    return i;
+  };
+  const it = col('time_s'), ix = col('x'), iy = col('y'), iz = col('z');
+  const rows = [];
+  for (let n = 1; n < lines.length; n++) {
+    const f = lines[n].split(',');
+    const v = [f[it], f[ix], f[iy], f[iz]].map(Number);
+    if (f.length !== header.length || v.some((x) => !Number.isFinite(x))) {
+      throw new Error(`${file}:${n + 1}: malformed row "${lines[n]}"`);
+    }
+    if (rows.length && !(v[0] > rows[rows.length - 1].t)) {
+      throw new Error(`${file}:${n + 1}: time_s ${v[0]} not after the previous row's`);
+    }
+    rows.push({ t: v[0], p: [v[1], v[2], v[3]] });
+  }
+  if (rows[0].t !== 0) throw new Error(`${file}: first time_s is ${rows[0].t}, not 0`);
+  return rows;
+}
+
+// The CSV trajectory linearly interpolated at t (clamped to its ends).
+function interpolate(rows, t) {
+  if (t <= rows[0].t) return rows[0].p;
+  const last = rows[rows.length - 1];
+  if (t >= last.t) return last.p;
+  let lo = 0, hi = rows.length - 1;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (rows[mid].t <= t) lo = mid; else hi = mid;
+  }
+  const a = rows[lo], b = rows[hi];
+  const u = (t - a.t) / (b.t - a.t);
+  return a.p.map((x, k) => x + u * (b.p[k] - x));
+}
+
+const sub = (a, b) => a.map((x, k) => x - b[k]);
+const norm = (a) => Math.hypot(a[0], a[1], a[2]);
+const dist = (a, b) => norm(sub(a, b));
+const fmtP = (p) => `(${p.map((x) => x.toFixed(4)).join(', ')})`;
+const mm = (m) => `${(m * 1000).toFixed(4)} mm`;
+
+// Interior angle at the elbow, degrees: 180 for a straight arm.
+function elbowAngleDeg(s, e, w) {
+  const u = sub(s, e), f = sub(w, e);
+  const nu = norm(u), nf = norm(f);
+  if (nu === 0 || nf === 0) return NaN;
+  const c = Math.min(1, Math.max(-1, (u[0] * f[0] + u[1] * f[1] + u[2] * f[2]) / (nu * nf)));
+  return (Math.acos(c) * 180) / Math.PI;
+}
+
+// ---------------------------------------------------------------- the server
+
+const TYPES = {
+  '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8',
+  '.mjs': 'text/javascript; charset=utf-8', '.json': 'application/json',
+  '.glb': 'model/gltf-binary', '.gltf': 'model/gltf+json', '.bin': 'application/octet-stream',
+  '.png': 'image/png', '.jpg': 'image/jpeg', '.jpeg': 'image/jpeg',
+};
+
+// Serves /viewer.html, /three/** (node_modules/three) and /clip/I/FILE (a
+// file in the directory of clip I, by plain name only).
+function startServer(clips) {
+  const log = [];
+  const server = http.createServer(async (req, res) => {
+    let file = null;
+    try {
+      const url = new URL(req.url, 'http://127.0.0.1');
+      const p = decodeURIComponent(url.pathname);
+      if (p === '/viewer.html') {
+        file = path.join(HERE, 'viewer.html');
+      } else if (p.startsWith('/three/')) {
+        const f = path.resolve(THREE_DIR, '.' + p.slice('/three'.length));
+        if (f.startsWith(THREE_DIR + path.sep)) file = f;
+      } else {
+        const m = /^\/clip\/(\d+)\/([^/\\]+)$/.exec(p);
+        if (m && Number(m[1]) < clips.length && m[2] !== '.' && m[2] !== '..') {
+          file = path.join(path.dirname(clips[Number(m[1])].clip), m[2]);
+        }
+      }
+      if (!file) throw Object.assign(new Error('not served'), { code: 'ENOENT' });
+      const body = await readFile(file);
+      res.writeHead(200, {
+        'Content-Type': TYPES[path.extname(file).toLowerCase()] || 'application/octet-stream',
+        'Cache-Control': 'no-store',
+      });
+      res.end(body);
+    } catch (err) {
+      log.push(`${req.method} ${req.url}: ${err.code === 'ENOENT' ? 404 : 500}`);
+      res.writeHead(err.code === 'ENOENT' ? 404 : 500, { 'Content-Type': 'text/plain' });
+      res.end('not found\n');
+    }
+  });
+  return new Promise((resolve, reject) => {
+    server.once('error', reject);
+    server.listen(0, '127.0.0.1', () => {
+      const { port } = server.address();
+      resolve({ server, origin: `http://127.0.0.1:${port}`, log });
+    });
+  });
+}
+
+// ---------------------------------------------------------------- checks
+
+class Tally {
+  constructor() { this.passed = 0; this.failed = 0; this.skipped = 0; }
+  pass(name, check, detail) { this.passed++; console.log(`PASS ${name}: ${check}${detail ? ` (${detail})` : ''}`); }
+  fail(name, check, detail) { this.failed++; console.log(`FAIL ${name}: ${check}${detail ? `: ${detail}` : ''}`); }
+  skip(name, check, detail) { this.skipped++; console.log(`SKIP ${name}: ${check}${detail ? ` (${detail})` : ''}`); }
+  check(ok, name, check, detail) { (ok ? this.pass : this.fail).call(this, name, check, detail); return ok; }
+}
+
+function clipName(c) {
+  const base = path.basename(c.clip, path.extname(c.clip));
+  return c.ext === '.gltf' ? `${base}-gltf` : base;
+}
+
+async function checkClip(page, origin, index, c, opt, tally, stats) {
+  const name = path.basename(c.clip);
+  const tol = opt.tolMm / 1000;
+  let rows;
+  try {
+    rows = parseTrajectory(await readFile(c.csv, 'utf8'), c.csv);
+  } catch (err) {
+    tally.fail(name, 'trajectory CSV', err.message);
+    return;
+  }
+  const T = rows[rows.length - 1].t;
+
+  const pageErrors = [];
+  const onError = (e) => pageErrors.push(String(e));
+  const onConsole = (m) => { if (m.type() === 'error') pageErrors.push(m.text()); };
+  page.on('pageerror', onError);
+  page.on('console', onConsole);
+  try {
+    await page.goto(`${origin}/viewer.html?w=${WIDTH}&h=${HEIGHT}`);
+    await page.waitForFunction(() => window.intomoReady === true);
+    let info;
+    try {
+      info = await page.evaluate((url) => window.intomo.load(url),
+        `/clip/${index}/${encodeURIComponent(path.basename(c.clip))}`);
+    } catch (err) {
+      tally.fail(name, 'GLTFLoader loads the clip',
+        `${err.message.split('\n')[0]}${pageErrors.length ? `; page: ${pageErrors.join('; ')}` : ''}`);
+      return;
+    }
+    tally.pass(name, 'GLTFLoader loads the clip', `${info.nodes.length} nodes`);
+
+    if (!tally.check(info.animations.includes('Reach'), name, 'animation "Reach" exists',
+      `animations: [${info.animations.join(', ')}]`)) return;
+    const handTrack = info.tracks.find((tr) => tr.name === 'Hand.position');
+    if (!tally.check(!!handTrack && handTrack.interpolation === 'LINEAR', name,
+      'Reach has a LINEAR track on Hand.position',
+      handTrack ? `${handTrack.times} keys, ${handTrack.interpolation}`
+        : `tracks: [${info.tracks.map((tr) => tr.name).join(', ')}]`)) return;
+    if (handTrack.times !== rows.length) {
+      // Not a failure in itself (the comparison below is what matters) but worth seeing.
+      console.log(`NOTE ${name}: ${handTrack.times} keys on Hand.position, ${rows.length} CSV rows`);
+    }
+    const dErr = Math.abs(info.duration - T);
+    tally.check(dErr <= opt.durationTol, name, 'Reach duration equals the CSV\'s last time_s',
+      `${info.duration.toFixed(6)} s vs ${T.toFixed(6)} s, |diff| ${dErr.toExponential(2)} s, tol ${opt.durationTol} s`);
+
+    // Sample times: 0, T, and opt.interior evenly spaced interior times.
+    const interior = [];
+    for (let i = 1; i <= opt.interior; i++) interior.push((T * i) / (opt.interior + 1));
+    // Then every CSV row's time: the keys are the rows, so a single wrong row shows.
+    const times = [0, T, ...interior, ...rows.map((r) => r.t)];
+    const nFixed = 2 + interior.length;
+    const present = RIG.filter((n) => info.nodes.includes(n));
+    const names = ['Hand', ...present];
+    const samples = await page.evaluate(([ts, ns]) => window.intomo.sample(ts, ns), [times, names]);
+    if (!tally.check(samples.every((s) => s.Hand), name, 'node "Hand" exists')) return;
+
+    const e0 = dist(samples[0].Hand, rows[0].p);
+    tally.check(e0 <= tol, name, 'Hand at t=0 is the start (CSV first row)',
+      `${fmtP(samples[0].Hand)} vs ${fmtP(rows[0].p)}, error ${mm(e0)}`);
+    const eT = dist(samples[1].Hand, rows[rows.length - 1].p);
+    tally.check(eT <= tol, name, 'Hand at t=T is the target (CSV last row)',
+      `${fmtP(samples[1].Hand)} vs ${fmtP(rows[rows.length - 1].p)}, error ${mm(eT)}`);
+    let worst = { e: -1, t: 0 };
+    for (const s of samples.slice(2, nFixed)) {
+      const e = dist(s.Hand, interpolate(rows, s.t));
+      if (e > worst.e) worst = { e, t: s.t };
+    }
+    tally.check(worst.e <= tol, name,
+      `Hand follows the CSV at ${interior.length} interior times`,
+      `max error ${mm(worst.e)} at t=${worst.t.toFixed(4)} s, tol ${opt.tolMm} mm`);
+    let worstKey = { e: -1, t: 0, row: 0 };
+    samples.slice(nFixed).forEach((s, i) => {
+      const e = dist(s.Hand, rows[i].p);
+      if (e > worstKey.e) worstKey = { e, t: s.t, row: i };
+    });
+    tally.check(worstKey.e <= tol, name, `Hand at the time of each of the ${rows.length} CSV rows is that row`,
+      `max error ${mm(worstKey.e)} at t=${worstKey.t.toFixed(4)} s (data row ${worstKey.row + 1}: `
+      + `${fmtP(samples[nFixed + worstKey.row].Hand)} vs ${fmtP(rows[worstKey.row].p)}), tol ${opt.tolMm} mm`);
+    stats.maxHandErr = Math.max(stats.maxHandErr, e0, eT, worst.e, worstKey.e);
+
+    checkRig(name, info, present, samples, opt, tally, stats);
+
+    // A frame at mid-motion: screenshot, and not blank.
+    const shotDir = path.join(opt.buildDir, 'viewer');
+    await mkdir(shotDir, { recursive: true });
+    const shot = path.join(shotDir, `${clipName(c)}-mid.png`);
+    const r = await page.evaluate((t) => window.intomo.render(t), T / 2);
+    await page.screenshot({ path: shot, clip: { x: 0, y: 0, width: WIDTH, height: HEIGHT } });
+    const ink = r.differing / r.pixels;
+    const bgOk = r.background.every((x, k) => Math.abs(x - r.expectedBackground[k]) <= 2);
+    tally.check(bgOk && ink > opt.minInk && ink < 0.95, name,
+      'mid-motion frame is not blank',
+      `${(ink * 100).toFixed(2)} % of ${r.width}x${r.height} pixels differ from the background `
+      + `rgb(${r.background.join(',')})${bgOk ? '' : ` (expected rgb(${r.expectedBackground.join(',')}))`}`
+      + `, need > ${(opt.minInk * 100).toFixed(2)} %; ${shot}`);
+    stats.minInk = Math.min(stats.minInk, ink);
+    if (pageErrors.length) console.log(`NOTE ${name}: page errors: ${pageErrors.join('; ')}`);
+  } finally {
+    page.off('pageerror', onError);
+    page.off('console', onConsole);
+  }
+}
+
+function checkRig(name, info, present, samples, opt, tally, stats) {
+  const tol = opt.tolMm / 1000;
+  if (present.length === 0) {
+    if (opt.requireRig) tally.fail(name, 'arm rig', 'no node Shoulder, Elbow or Wrist (--require-rig)');
+    else tally.skip(name, 'arm rig', 'no node Shoulder, Elbow or Wrist');
+    return;
+  }
+  if (!tally.check(present.length === RIG.length, name, 'arm rig nodes Shoulder, Elbow, Wrist exist',
+    `found ${present.join(', ')}`)) return;
+  const anc = info.ancestry;
+  tally.check(anc.Elbow.includes('Shoulder') && anc.Wrist.includes('Elbow'), name,
+    'arm rig chain Shoulder > Elbow > Wrist',
+    `${[...anc.Wrist, 'Wrist'].join(' > ')}`);
+  const rot = info.tracks.filter((tr) => tr.name.endsWith('.quaternion')).map((tr) => tr.name);
+  tally.check(rot.includes('Shoulder.quaternion') && rot.includes('Elbow.quaternion'), name,
+    'Reach rotates Shoulder and Elbow', `rotation tracks: [${rot.join(', ')}]`);
+
+  let wErr = { e: -1, t: 0 };
+  const ang = { min: Infinity, max: -Infinity, tMin: 0, tMax: 0, degenerate: false };
+  const up = [], fore = [];
+  for (const s of samples) {
+    const e = dist(s.Wrist, s.Hand);
+    if (e > wErr.e) wErr = { e, t: s.t };
+    const a = elbowAngleDeg(s.Shoulder, s.Elbow, s.Wrist);
+    if (Number.isNaN(a)) ang.degenerate = true;
+    if (a < ang.min) { ang.min = a; ang.tMin = s.t; }
+    if (a > ang.max) { ang.max = a; ang.tMax = s.t; }
+    up.push(dist(s.Shoulder, s.Elbow));
+    fore.push(dist(s.Elbow, s.Wrist));
+  }
+  tally.check(wErr.e <= tol, name, `Wrist on Hand at ${samples.length} times (those above)`,
+    `max error ${mm(wErr.e)} at t=${wErr.t.toFixed(4)} s, tol ${opt.tolMm} mm`);
+  stats.maxWristErr = Math.max(stats.maxWristErr, wErr.e);
+  const spread = (a) => Math.max(...a) - Math.min(...a);
+  tally.check(spread(up) <= tol && spread(fore) <= tol && Math.min(...up) > 0 && Math.min(...fore) > 0,
+    name, 'bone lengths constant',
+    `upper arm ${Math.min(...up).toFixed(4)}..${Math.max(...up).toFixed(4)} m, `
+    + `forearm ${Math.min(...fore).toFixed(4)}..${Math.max(...fore).toFixed(4)} m`);
+  // A little slack at the top so a straight arm (180 deg) survives float error.
+  const ok = !ang.degenerate && ang.min >= opt.elbowMinDeg && ang.max <= opt.elbowMaxDeg + 1e-3;
+  tally.check(ok, name, `elbow interior angle within [${opt.elbowMinDeg}, ${opt.elbowMaxDeg}] deg`,
+    `min ${ang.min.toFixed(2)} deg at t=${ang.tMin.toFixed(4)} s, max ${ang.max.toFixed(2)} deg at t=${ang.tMax.toFixed(4)} s`
+    + (ang.degenerate ? '; a bone of zero length at some time' : ''));
+}
+
+// ---------------------------------------------------------------- main
+
+async function main() {
+  let opt;
+  try {
+    opt = parseArgs(process.argv.slice(2));
+  } catch (err) {
+    if (err instanceof SetupError) {
+      console.error(`viewer: ${err.message}\n${USAGE}`);
+      return 2;
+    }
+    throw err;
+  }
+
+  // Setup: everything the test needs, named when it is missing.
+  try {
+    await access(opt.chromium, constants.X_OK);
+  } catch {
+    console.error(`viewer: setup: Chromium not found at ${opt.chromium} `
+      + '(Debian package "chromium": apt-get install chromium, or scripts/install-deps)');
+    return 2;
+  }
+  try {
+    await access(path.join(THREE_DIR, 'build', 'three.module.js'));
+    await access(path.join(THREE_DIR, 'examples', 'jsm', 'loaders', 'GLTFLoader.js'));
+  } catch {
+    console.error(`viewer: setup: three.js is missing from ${THREE_DIR} (npm package "three"; `
+      + 'run "npm ci" in tests/node, or scripts/install-deps)');
+    return 2;
+  }
+  let chromium;
+  try {
+    ({ chromium } = await import('playwright-core'));
+  } catch (err) {
+    console.error(`viewer: setup: cannot load npm package "playwright-core" from ${HERE}/node_modules `
+      + `(run "npm ci" in tests/node, or scripts/install-deps): ${err.message.split('\n')[0]}`);
+    return 2;
+  }
+  for (const c of opt.clips) {
+    for (const f of [c.clip, c.csv]) {
+      try { await access(f, constants.R_OK); } catch {
+        console.error(`viewer: setup: ${f}: no such readable file`);
+        return 2;
+      }
+    }
+  }
+
+  let srv;
+  try {
+    srv = await startServer(opt.clips);
+  } catch (err) {
+    console.error(`viewer: setup: cannot start the HTTP server on 127.0.0.1: ${err.message}`);
+    return 2;
+  }
+  const profile = await mkdtemp(path.join(os.tmpdir(), 'intomo-viewer-chromium-'));
+  let context;
+  const tally = new Tally();
+  const stats = { maxHandErr: 0, maxWristErr: -1, minInk: Infinity };
+  const started = Date.now();
+  try {
+    try {
+      context = await chromium.launchPersistentContext(profile, {
+        executablePath: opt.chromium,
+        headless: true,
+        // The fresh profile goes in as --user-data-dir through launchPersistentContext
+        // (playwright refuses that flag in args).
+        args: CHROMIUM_ARGS,
+        viewport: { width: WIDTH, height: HEIGHT },
+        deviceScaleFactor: 1,
+        timeout: 30000,
+      });
+    } catch (err) {
+      console.error(`viewer: setup: cannot launch Chromium (${opt.chromium}): ${err.message.split('\n')[0]}`);
+      return 2;
+    }
+    // Nothing leaves 127.0.0.1: any request for another origin is refused.
+    await context.route('**/*', (route) => {
+      const u = route.request().url();
+      if (u.startsWith(`${srv.origin}/`)) return route.continue();
+      console.log(`NOTE blocked request to ${u}`);
+      return route.abort('blockedbyclient');
+    });
+    const page = context.pages()[0] || await context.newPage();
+    page.setDefaultTimeout(20000);
+    const gl = await (async () => {
+      await page.goto(`${srv.origin}/viewer.html?w=${WIDTH}&h=${HEIGHT}`);
+      await page.waitForFunction(() => window.intomoReady === true);
+      return page.evaluate(() => window.intomo.webgl());
+    })().catch((err) => {
+      throw new SetupError(`the viewer page does not start (WebGL through SwiftShader?): `
+        + `${err.message.split('\n')[0]}`);
+    });
+    console.log(`viewer: ${context.browser()?.version() ?? 'chromium'}, ${gl.version}, ${gl.renderer}`);
+
+    for (let i = 0; i < opt.clips.length; i++) {
+      try {
+        await checkClip(page, srv.origin, i, opt.clips[i], opt, tally, stats);
+      } catch (err) {
+        tally.fail(path.basename(opt.clips[i].clip), 'viewer run', err.message.split('\n')[0]);
+      }
+    }
+  } catch (err) {
+    if (err instanceof SetupError) {
+      console.error(`viewer: setup: ${err.message}`);
+      return 2;
+    }
+    throw err;
+  } finally {
+    if (context) await context.close().catch(() => {});
+    srv.server.close();
+    await rm(profile, { recursive: true, force: true }).catch(() => {});
+  }
+  if (srv.log.length && tally.failed) console.log(`NOTE server: ${srv.log.join('; ')}`);
+  console.log(`viewer: max Hand error ${mm(stats.maxHandErr)}`
+    + (stats.maxWristErr >= 0 ? `, max Wrist-Hand error ${mm(stats.maxWristErr)}` : '')
+    + (Number.isFinite(stats.minInk) ? `, least ink ${(stats.minInk * 100).toFixed(2)} %` : '')
+    + `, ${((Date.now() - started) / 1000).toFixed(1)} s in the browser`);
+  console.log(`viewer: ${tally.passed} passed, ${tally.failed} failed, ${tally.skipped} skipped`);
+  return tally.failed ? 1 : 0;
+}
+
+const watchdog = setTimeout(() => {
+  console.error(`viewer: gave up after ${OVERALL_TIMEOUT_MS / 1000} s`);
+  process.exit(2);
+}, OVERALL_TIMEOUT_MS);
+watchdog.unref();
+
+main().then((code) => { process.exitCode = code; }, (err) => {
+  console.error(`viewer: ${err.stack || err}`);
+  process.exitCode = 2;
+});
