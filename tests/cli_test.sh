@@ -74,6 +74,10 @@ cmp -s "$work/again.csv" "$work/again2.csv" && ok || bad "CSV not deterministic"
 "$cli" contour "$wav" -o "$work/c2.csv" --plot "$work/c2.svg" && ok || bad "contour --plot"
 cmp -s "$work/c.csv" "$work/c2.csv" && grep -q '<path class="f0"' "$work/c2.svg" && ok || bad "contour --plot output"
 
+# -v adds the stage timings; -q prints nothing.
+"$cli" fit "$wav" -o "$work/t.glb" -v > "$work/t.out" && grep -Eq "^stages: decode [0-9.]+ ms, analyse [0-9.]+ ms, segment [0-9.]+ ms, fit [0-9.]+ ms .*export [0-9.]+ ms$" "$work/t.out" && ok || bad "-v: $(cat "$work/t.out")"
+[ -z "$("$cli" fit "$wav" -o "$work/t.glb" -q -v)" ] && ok || bad "-q is not quiet"
+
 # Help and version.
 "$cli" --help | grep -q "intomo fit INPUT" && ok || bad "--help"
 "$cli" fit --help | grep -q -- "--target X,Y,Z" && ok || bad "fit --help"

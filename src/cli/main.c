@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 
 #include "intomo/intomo.h"
 
@@ -48,6 +49,7 @@ static const char USAGE[] =
     "  --jerk-weight W        smoothness: each segment's jerk integral is weighted\n"
     "                         by W * h^4, h the segment's duration (default 1e-5)\n"
     "  -q, --quiet            print nothing but errors\n"
+    "  -v, --verbose          also print how long each stage took\n"
     "\n"
     "analysis options (fit and contour):\n"
     "  --feature pitch|loudness  what drives the speed (default pitch: semitones\n"
@@ -89,6 +91,7 @@ typedef struct cli_options {
   const char *report;
   const char *plot;
   int quiet;
+  int verbose;
   int json;
   size_t via_count;
   int via_given;
@@ -189,6 +192,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     }
     if (strcmp(arg, "-q") == 0 || strcmp(arg, "--quiet") == 0) {
       o->quiet = 1;
+      takes_value = 0;
+    } else if (strcmp(arg, "-v") == 0 || strcmp(arg, "--verbose") == 0) {
+      o->verbose = 1;
       takes_value = 0;
     } else if (strcmp(arg, "--free-end") == 0) {
       o->fit.end_condition = INTOMO_END_FREE;
@@ -334,7 +340,14 @@ typedef struct input_info {
   double duration_s;
   double sample_rate_hz;
   int channel_count;
+  double decode_s, analyse_s; /* wall-clock time of the two stages */
 } input_info;
+
+static double now_s(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
 
 static const char *input_name(const cli_options *o) {
   return strcmp(o->input, "-") == 0 ? "standard input" : o->input;
@@ -343,14 +356,18 @@ static const char *input_name(const cli_options *o) {
 static int load_contour(const cli_options *o, intomo_contour *contour, input_info *info) {
   intomo_error err;
   intomo_audio audio;
+  double started = now_s();
   if (intomo_audio_decode_file(o->input, &audio, &err) != INTOMO_OK)
     return fail("%s%s", err.message, "");
+  info->decode_s = now_s() - started;
+  started = now_s();
   info->duration_s = (double)audio.frame_count / audio.sample_rate_hz;
   info->sample_rate_hz = audio.sample_rate_hz;
   info->channel_count = audio.channel_count_in_file;
   const char *name = strcmp(o->input, "-") == 0 ? "standard input" : o->input;
   intomo_status status = intomo_contour_analyse(&audio, &o->contour, name, contour, &err);
   intomo_audio_destroy(&audio);
+  info->analyse_s = now_s() - started;
   if (status != INTOMO_OK) return fail("%s%s", err.message, "");
   return 0;
 }
@@ -507,6 +524,7 @@ static int run_fit(const cli_options *o) {
   size_t via_count = o->via_count;
   double *found = NULL;
   int rc = 0;
+  double started = now_s();
   if (!o->via_given) {
     if (intomo_segment_find(&contour, &o->segment, &seg, &err) != INTOMO_OK) {
       intomo_contour_destroy(&contour);
@@ -521,15 +539,25 @@ static int run_fit(const cli_options *o) {
       via_count = seg.valley_count;
     }
   }
+  const double segment_s = now_s() - started;
+  started = now_s();
   intomo_trajectory trajectory = {0};
   intomo_fit_report report = {0};
   if (rc == 0 && intomo_fit(&contour, &o->endpoints, via, via_count, &o->fit, &trajectory,
                             &report, &err) != INTOMO_OK)
     rc = fail("%s: %s", input_name(o), err.message);
+  const double fit_s = now_s() - started;
+  started = now_s();
   if (rc == 0)
     rc = write_fit_outputs(o, &contour, o->via_given ? NULL : &seg, via, via_count, &trajectory,
                            &report, &info);
+  const double export_s = now_s() - started;
   if (rc == 0 && !o->quiet) print_summary(o, &report, via, via_count);
+  if (rc == 0 && o->verbose && !o->quiet)
+    printf("stages: decode %.1f ms, analyse %.1f ms, segment %.1f ms, fit %.1f ms (Ceres %.1f ms, "
+           "%d iterations), export %.1f ms\n",
+           1e3 * info.decode_s, 1e3 * info.analyse_s, 1e3 * segment_s, 1e3 * fit_s,
+           1e3 * report.solve_time_s, report.iterations, 1e3 * export_s);
   free(found);
   intomo_fit_report_destroy(&report);
   intomo_trajectory_destroy(&trajectory);
