@@ -24,3 +24,8 @@ add_test(NAME chain_audio COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/chain_audio_t
   $<TARGET_FILE:intomo_cli> $<TARGET_FILE:synth_voice> $<TARGET_FILE:chain_voice>
   ${PROJECT_BINARY_DIR})
 set_tests_properties(chain_audio PROPERTIES TIMEOUT 120)
+
+# Clips played in three.js GLTFLoader inside headless Chromium (tests/node).
+add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} --require-rig)
+set_tests_properties(viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)

@@ -277,7 +277,9 @@ async function checkClip(page, origin, index, c, opt, tally, stats) {
     const interior = [];
     for (let i = 1; i <= opt.interior; i++) interior.push((T * i) / (opt.interior + 1));
     // Then every CSV row's time: the keys are the rows, so a single wrong row shows.
-    const times = [0, T, ...interior, ...rows.map((r) => r.t)];
+    // The end is sampled where the animation ends as played (clamped), which the
+    // duration check above ties to T.
+    const times = [0, info.duration, ...interior, ...rows.map((r) => r.t)];
     const nFixed = 2 + interior.length;
     const present = RIG.filter((n) => info.nodes.includes(n));
     const names = ['Hand', ...present];
@@ -288,7 +290,7 @@ async function checkClip(page, origin, index, c, opt, tally, stats) {
     tally.check(e0 <= tol, name, 'Hand at t=0 is the start (CSV first row)',
       `${fmtP(samples[0].Hand)} vs ${fmtP(rows[0].p)}, error ${mm(e0)}`);
     const eT = dist(samples[1].Hand, rows[rows.length - 1].p);
-    tally.check(eT <= tol, name, 'Hand at t=T is the target (CSV last row)',
+    tally.check(eT <= tol, name, 'Hand at the end of Reach is the target (CSV last row)',
       `${fmtP(samples[1].Hand)} vs ${fmtP(rows[rows.length - 1].p)}, error ${mm(eT)}`);
     let worst = { e: -1, t: 0 };
     for (const s of samples.slice(2, nFixed)) {
