@@ -41,9 +41,11 @@ check-sanitize: deps
 bench: build
 	$(BUILD_DIR)/bench_fit_scaling 7
 
-# Regenerates the sample voices (scripts/make-samples).
+# Regenerates the sample voices (scripts/make-samples) and the gallery of their
+# clips, plots and reports (scripts/make-gallery).
 samples: build
-	bash scripts/make-samples $(BUILD_DIR)/synth-voice
+	bash scripts/make-samples $(abspath $(BUILD_DIR))/synth-voice
+	bash scripts/make-gallery $(abspath $(BUILD_DIR))/intomo
 
 clean:
 	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) $(DEMO_OUT)

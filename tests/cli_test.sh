@@ -96,9 +96,16 @@ count_bumps() { # csv: local maxima of the speed column rising 10% of the peak a
       if (rising) bumps++
       print bumps }' "$1"
 }
-for pair in one-accent:1 two-accents:2 three-accents:3; do
+for pair in one-accent:1 two-accents:2 three-accents:3 five-accents:5 hum:1 low-voice:2 high-voice:2; do
   name=${pair%%:*} accents=${pair##*:}
-  "$cli" fit "$src/samples/$name.wav" -o "$work/m.glb" --csv "$work/m.csv" --report "$work/m.json" -q
+  "$cli" fit "$src/samples/$name.wav" -o "$work/m.glb" --csv "$work/m.csv" --report "$work/m.json" \
+    --plot "$work/m.svg" -q
+  # The plot: both curves, one marker per peak and one per via-point.
+  [ "$(grep -c '<path class="target-speed"' "$work/m.svg")" = 1 ] &&
+    [ "$(grep -c '<path class="hand-speed"' "$work/m.svg")" = 1 ] &&
+    [ "$(grep -c 'class="peak"' "$work/m.svg")" = "$accents" ] &&
+    [ "$(grep -c 'class="via"' "$work/m.svg")" = "$((accents - 1))" ] && ok ||
+    bad "$name.svg: curves or markers missing"
   segs=$(grep -m1 '"segment_count"' "$work/m.json" | grep -o '[0-9]*' | tail -1)
   fit_segs=$(awk '/"fit"/ { f = 1 } f && /"segment_count"/ { gsub(/[^0-9]/, ""); print; exit }' "$work/m.json")
   [ "$fit_segs" = "$accents" ] && ok || bad "$name: $fit_segs segments, expected $accents"
