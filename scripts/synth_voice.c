@@ -8,7 +8,9 @@
  * noise at a given SNR. The F0 track is a baseline that glides
  * exponentially (linearly in semitones) from --base-hz to --end-hz, plus
  * accents given in semitones, or (--f0-in) a table read from a CSV file and
- * interpolated linearly. The same arguments give the same bytes.
+ * interpolated linearly. Unvoiced consonants (--fricative: sh, s, f, h
+ * and the stops t, p, k) are shaped Gaussian noise placed in a --gap or in
+ * the padding, where the true F0 is 0. The same arguments give the same bytes.
  *
  * Used for the samples in samples/, the unit and end-to-end tests and the
  * benchmarks: --f0-out writes the true F0 at 10 ms steps.
@@ -876,7 +878,7 @@ static void add_fricatives(const options *o, float *samples, size_t total, doubl
     float *noise = malloc(count * sizeof *noise);
     float *aspiration = malloc(count * sizeof *aspiration);
     if (!noise || !aspiration) fail("out of memory for a fricative");
-    uint64_t state = o->seed ^ (0xC0115E7A11F0A5EDull * (uint64_t)(i + 1));
+    uint64_t state = o->seed ^ (UINT64_C(0xC0115E7A11F0A5ED) * (uint64_t)(i + 1));
     shaper s;
     shaper_for(&s, f->kind, v, rate);
     shaped_noise(&s, &state, rate, noise, count);
