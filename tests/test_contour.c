@@ -69,6 +69,7 @@ static void test_glides(void) {
   const double cases[][3] = {
       {44100.0, 150.0, 300.0}, {16000.0, 220.0, 180.0}, {8000.0, 120.0, 240.0},
       {22050.0, 70.0, 90.0},   {48000.0, 400.0, 650.0}, {96000.0, 200.0, 260.0},
+      {192000.0, 110.0, 180.0},
   };
   for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
     intomo_contour c;
