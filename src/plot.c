@@ -11,6 +11,10 @@
 /* Canvas and plot-area geometry, in SVG user units. */
 static const double CANVAS_WIDTH = 900.0;
 static const double CANVAS_HEIGHT = 420.0;
+/* Below the speed plot: the path seen from above and from the side. */
+static const double VIEWS_HEIGHT = 250.0;
+static const double VIEW_TOP = 450.0, VIEW_BOTTOM = 640.0;
+static const double VIEW_GAP = 60.0;
 static const double AREA_LEFT = 72.0;
 static const double AREA_RIGHT = 880.0;
 static const double AREA_TOP = 68.0;
@@ -461,6 +465,72 @@ static void draw_peaks(svg_buffer *b, const plot_axes *a, const intomo_contour *
   }
 }
 
+/* One orthographic view of the path: page-right is the world axis `across`
+ * (times `across_sign`), page-up the axis `up`, equal scales, in the box
+ * [left, right] x [VIEW_TOP, VIEW_BOTTOM]. */
+typedef struct path_view {
+  int across, up;
+  double across_sign;
+  double left, right;
+  const char *klass, *caption, *across_label, *up_label;
+} path_view;
+
+static void draw_path_view(svg_buffer *b, const path_view *v, const intomo_trajectory *t,
+                           const double *times, size_t count) {
+  double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+  for (size_t i = 0; i < count; i++) {
+    intomo_trajectory_sample at;
+    intomo_trajectory_eval(t, times[i], &at);
+    const double u = v->across_sign * at.position_m[v->across], w = at.position_m[v->up];
+    lo[0] = fmin(lo[0], u);
+    hi[0] = fmax(hi[0], u);
+    lo[1] = fmin(lo[1], w);
+    hi[1] = fmax(hi[1], w);
+  }
+  /* Equal scales, 10 % margins, at least 5 cm shown each way. */
+  const double width = v->right - v->left, height = VIEW_BOTTOM - VIEW_TOP;
+  const double span_u = fmax(hi[0] - lo[0], 0.05), span_w = fmax(hi[1] - lo[1], 0.05);
+  const double scale = fmin(width / (1.2 * span_u), height / (1.2 * span_w));
+  const double mid_u = 0.5 * (lo[0] + hi[0]), mid_w = 0.5 * (lo[1] + hi[1]);
+  const double cx = 0.5 * (v->left + v->right), cy = 0.5 * (VIEW_TOP + VIEW_BOTTOM);
+#define VIEW_X(u) (cx + ((u) - mid_u) * scale)
+#define VIEW_Y(w) (cy - ((w) - mid_w) * scale)
+  svg_append(b, "<g class=\"%s\" font-size=\"12\" fill=\"%s\">\n", v->klass, COLOR_TEXT);
+  svg_append(b, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"none\" "
+                "stroke=\"%s\"/>\n", v->left, VIEW_TOP, width, height, COLOR_GRID);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" font-weight=\"600\">%s</text>\n", v->left,
+             VIEW_TOP - 10.0, v->caption);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\" fill=\"%s\">%s</text>\n",
+             v->right, VIEW_BOTTOM + 18.0, COLOR_MUTED, v->across_label);
+  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" fill=\"%s\">%s</text>\n", v->left + 4.0,
+             VIEW_TOP + 14.0, COLOR_MUTED, v->up_label);
+  /* A 10 cm scale bar. */
+  svg_append(b, "<path d=\"M %.2f,%.2f h %.2f\" stroke=\"%s\" stroke-width=\"2\"/>"
+                "<text x=\"%.2f\" y=\"%.2f\" fill=\"%s\">10 cm</text>\n",
+             v->left, VIEW_BOTTOM + 14.0, 0.1 * scale, COLOR_AXIS, v->left + 0.1 * scale + 6.0,
+             VIEW_BOTTOM + 18.0, COLOR_MUTED);
+  svg_append(b, "<path class=\"path\" fill=\"none\" stroke=\"%s\" stroke-width=\"2\" d=\"",
+             COLOR_HAND);
+  for (size_t i = 0; i < count; i++) {
+    intomo_trajectory_sample at;
+    intomo_trajectory_eval(t, times[i], &at);
+    svg_append(b, "%s%.2f,%.2f", i ? " L" : "M",
+               VIEW_X(v->across_sign * at.position_m[v->across]), VIEW_Y(at.position_m[v->up]));
+  }
+  svg_append(b, "\"/>\n");
+  for (size_t k = 0; k < t->knot_count; k++) {
+    const double *p = t->knots[k].position_m;
+    const char *color = k == 0 ? "#3fa34d" : k + 1 == t->knot_count ? COLOR_TEXT : COLOR_VIA;
+    svg_append(b, "<circle class=\"%s\" cx=\"%.2f\" cy=\"%.2f\" r=\"%.1f\" fill=\"%s\"/>\n",
+               k == 0 ? "start" : k + 1 == t->knot_count ? "target" : "via-point",
+               VIEW_X(v->across_sign * p[v->across]), VIEW_Y(p[v->up]), k == 0 || k + 1 == t->knot_count ? 4.5 : 3.0,
+               color);
+  }
+#undef VIEW_X
+#undef VIEW_Y
+  svg_append(b, "</g>\n");
+}
+
 intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
                                   const intomo_contour *contour,
                                   const intomo_fit_report *report,
@@ -503,7 +573,7 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
   axes_fit(&axes, duration_s, 0.0, highest * Y_HEADROOM, 5.0);
 
   svg_buffer b = {0};
-  svg_open(&b, CANVAS_HEIGHT, title ? title : "intomo fit");
+  svg_open(&b, CANVAS_HEIGHT + VIEWS_HEIGHT, title ? title : "intomo fit");
   draw_header(&b, trajectory, report, title);
   draw_legend(&b);
   draw_axes(&b, &axes);
@@ -511,6 +581,17 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
   draw_target(&b, &axes, contour, report);
   draw_hand(&b, &axes, times, speeds, count);
   draw_peaks(&b, &axes, contour, report, segmentation);
+  /* The path from above (the character's right to the right of the page,
+   * forward up) and from its right side (forward to the right, up up). */
+  const double half = 0.5 * (AREA_RIGHT - AREA_LEFT - VIEW_GAP);
+  const path_view above = {0, 2, -1.0, AREA_LEFT, AREA_LEFT + half, "view-above",
+                           "the path seen from above", "the character's right (-x) \xE2\x86\x92",
+                           "forward (+z) \xE2\x86\x91"};
+  const path_view side = {2, 1, 1.0, AREA_RIGHT - half, AREA_RIGHT, "view-side",
+                          "the path seen from the right", "forward (+z) \xE2\x86\x92",
+                          "up (+y) \xE2\x86\x91"};
+  draw_path_view(&b, &above, trajectory, times, count);
+  draw_path_view(&b, &side, trajectory, times, count);
   svg_append(&b, "</svg>\n");
   free(times);
   free(speeds);

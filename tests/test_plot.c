@@ -202,6 +202,10 @@ static void test_structure(const fixture *f) {
   CHECK_CONTAINS(s, "xmlns=\"http://www.w3.org/2000/svg\"");
   CHECK_CONTAINS(s, "viewBox=\"0 0 900 420\"");
   CHECK(count_occurrences(s, "class=\"target-speed\"") == 1);
+  CHECK(count_occurrences(s, "<g class=\"view-above\"") == 1);
+  CHECK(count_occurrences(s, "<g class=\"view-side\"") == 1);
+  CHECK(count_occurrences(s, "<path class=\"path\"") == 2);
+  CHECK(count_occurrences(s, "<circle class=\"via-point\"") == 2 * (f->trajectory.knot_count - 2));
   CHECK(count_occurrences(s, "<path class=\"target-speed\"") == 1);
   CHECK(count_occurrences(s, "class=\"hand-speed\"") == 1);
   CHECK(count_occurrences(s, "<path class=\"hand-speed\"") == 1);
