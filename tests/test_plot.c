@@ -200,7 +200,7 @@ static void test_structure(const fixture *f) {
   CHECK(svg.size > 0 && s[svg.size - 1] == '\n');
   CHECK_CONTAINS(s, "</svg>\n");
   CHECK_CONTAINS(s, "xmlns=\"http://www.w3.org/2000/svg\"");
-  CHECK_CONTAINS(s, "viewBox=\"0 0 900 420\"");
+  CHECK_CONTAINS(s, "viewBox=\"0 0 900 670\"");
   CHECK(count_occurrences(s, "class=\"target-speed\"") == 1);
   CHECK(count_occurrences(s, "<g class=\"view-above\"") == 1);
   CHECK(count_occurrences(s, "<g class=\"view-side\"") == 1);
