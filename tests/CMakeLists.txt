@@ -29,3 +29,7 @@ set_tests_properties(chain_audio PROPERTIES TIMEOUT 120)
 add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} --require-rig)
 set_tests_properties(viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# The README's and docs' commands run as shown; docs/cli.md quotes --help.
+add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The README and the docs tell the truth: every `build/intomo` command they show
+# runs as shown, the README's worked example prints what the README says it
+# prints, and docs/cli.md holds the current `intomo --help`.
+# usage: readme_test.sh INTOMO SOURCE_DIR BUILD_DIR
+set -u
+cli=$1 src=$2 build=$3
+work=$(mktemp -d "$build/readme-test.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+passed=0 failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
+
+# A directory that looks like a checkout to the commands: build/intomo is the
+# program under test, samples/ the samples, take.wav (the guide's recording) a
+# copy of a sample.
+mkdir -p "$work/build"
+ln -s "$(readlink -f "$cli")" "$work/build/intomo"
+ln -s "$src/samples" "$work/samples"
+cp "$src/samples/two-accents.wav" "$work/take.wav"
+
+# 1. docs/cli.md quotes the help word for word.
+awk '/^```$/ { if (inside) exit; inside = 1; next } inside' "$src/docs/cli.md" > "$work/help.md"
+"$cli" --help > "$work/help.txt"
+if diff -u "$work/help.md" "$work/help.txt" > "$work/help.diff"; then ok
+else bad "docs/cli.md does not quote 'intomo --help':"; cat "$work/help.diff" >&2; fi
+
+# 2. The README's console blocks: each "$ build/intomo ..." line, run, prints
+#    the lines under it.
+awk -v dir="$work/console" '
+  /^```console/ { inside = 1; next }
+  /^```/ { inside = 0; next }
+  inside && /^\$ / { n++; file = sprintf("%s.%02d", dir, n); print substr($0, 3) > (file ".cmd"); printf "" > (file ".out"); next }
+  inside && n { print >> (file ".out") }' "$src/README.md"
+shopt -s nullglob
+commands=("$work"/console.*.cmd)
+[ "${#commands[@]}" -gt 0 ] && ok || bad "README.md has no console example"
+for cmd in "${commands[@]}"; do
+  line=$(cat "$cmd")
+  case $line in build/intomo*) ;; *) continue ;; esac
+  if (cd "$work" && bash -c "$line") > "$work/actual" 2>&1; then ok
+  else bad "README: '$line' failed: $(cat "$work/actual")"; continue; fi
+  if diff -u "${cmd%.cmd}.out" "$work/actual" > "$work/diff"; then ok
+  else bad "README: '$line' prints something else:"; cat "$work/diff" >&2; fi
+done
+
+# 3. Every build/intomo command in a sh block of the README and docs/*.md runs.
+for doc in "$src/README.md" "$src"/docs/*.md; do
+  awk '/^```sh/ { inside = 1; next } /^```/ { inside = 0; next }
+       inside && /^build\/intomo / { sub(/[ \t]+#.*$/, ""); print }' "$doc" > "$work/sh"
+  while IFS= read -r line; do
+    if (cd "$work" && bash -c "$line") > "$work/actual" 2>&1; then ok
+    else bad "$(basename "$doc"): '$line' failed: $(cat "$work/actual")"; fi
+  done < "$work/sh"
+done
+
+echo "readme: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
