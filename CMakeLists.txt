@@ -50,7 +50,7 @@ target_include_directories(intomo PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_compile_definitions(intomo PRIVATE INTOMO_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(intomo
-  PRIVATE intomo_warnings Ceres::ceres TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+  PRIVATE $<BUILD_INTERFACE:intomo_warnings> Ceres::ceres TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           PkgConfig::KISSFFT PkgConfig::SNDFILE m)
 set_target_properties(intomo PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
@@ -74,3 +74,56 @@ include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
+
+# --- install ---
+# `cmake --install BUILD_DIR [--prefix P]` (the Makefile's `make install`):
+# the library, its headers, the CLI, its man page, a pkg-config file and a
+# CMake package, so that another project can `find_package(intomo)` and link
+# intomo::intomo (docs/example). libintomo.a is static, so its private link
+# dependencies (Ceres, tinygltf, libsndfile, kissfft, libstdc++) travel with it:
+# intomoConfig.cmake finds them again and intomo.pc lists them as private.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+set(INTOMO_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/intomo CACHE STRING
+  "Where the intomo CMake package files are installed, relative to the prefix")
+
+# (intomo_warnings is linked as $<BUILD_INTERFACE:...>: our warning and
+# sanitizer flags stay ours and are not exported.)
+install(TARGETS intomo EXPORT intomoTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS intomo_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/intomo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  FILES_MATCHING PATTERN "*.h")
+install(FILES docs/intomo.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+
+install(EXPORT intomoTargets NAMESPACE intomo:: DESTINATION ${INTOMO_INSTALL_CMAKEDIR})
+configure_package_config_file(cmake/intomoConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/intomoConfig.cmake
+  INSTALL_DESTINATION ${INTOMO_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/intomoConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/intomoConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/intomoConfigVersion.cmake
+  DESTINATION ${INTOMO_INSTALL_CMAKEDIR})
+
+# intomo.pc is relocatable: its prefix is found from the file's own place
+# (${pcfiledir}), so `cmake --install --prefix P` gives a working file at any P.
+foreach(dir LIBDIR INCLUDEDIR)
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_${dir}}")
+    set(INTOMO_PC_${dir} "${CMAKE_INSTALL_${dir}}")
+  else()
+    set(INTOMO_PC_${dir} "\${prefix}/${CMAKE_INSTALL_${dir}}")
+  endif()
+endforeach()
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(INTOMO_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+else()
+  file(RELATIVE_PATH INTOMO_PC_UP "/_/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/_")
+  string(REGEX REPLACE "/$" "" INTOMO_PC_UP "${INTOMO_PC_UP}")
+  set(INTOMO_PC_PREFIX "\${pcfiledir}/${INTOMO_PC_UP}")
+endif()
+configure_file(cmake/intomo.pc.in ${CMAKE_CURRENT_BINARY_DIR}/intomo.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/intomo.pc
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+# --- end install ---

@@ -4,8 +4,9 @@ SANITIZE_DIR ?= build-sanitize
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO_INPUT ?= samples/three-accents.wav
 DEMO_OUT ?= out
+PREFIX ?= /usr/local
 
-.PHONY: all deps build demo check check-sanitize samples bench clean
+.PHONY: all deps build demo check check-sanitize samples bench install clean
 
 all: build
 
@@ -46,6 +47,11 @@ bench: build
 samples: build
 	bash scripts/make-samples $(abspath $(BUILD_DIR))/synth-voice
 	bash scripts/make-gallery $(abspath $(BUILD_DIR))/intomo
+
+# The library, headers, CLI, man page, pkg-config file and CMake package
+# (DESTDIR=... stages it).
+install: build
+	cmake --install $(BUILD_DIR) --prefix $(PREFIX)
 
 clean:
 	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) $(DEMO_OUT)

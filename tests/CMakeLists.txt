@@ -33,3 +33,9 @@ set_tests_properties(viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 # The README's and docs' commands run as shown; docs/cli.md quotes --help.
 add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+
+# `cmake --install` into a temporary prefix; docs/example built against it
+# with find_package(intomo) and with pkg-config, and run on a sample.
+add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh
+  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(install PROPERTIES TIMEOUT 180)
