@@ -14,6 +14,8 @@ enum { DECODE_BLOCK_FRAMES = 4096 };
 static const double DECODE_MIN_RATE_HZ = 8000.0;
 static const double DECODE_MAX_RATE_HZ = 192000.0;
 static const int DECODE_MAX_CHANNELS = 1024;
+static const double DEFAULT_MAX_DURATION_S = 600.0;
+static const size_t DEFAULT_MAX_INPUT_BYTES = (size_t)1 << 30;
 
 /* A read-only view of bytes for sf_open_virtual. */
 typedef struct memory_stream {
@@ -65,9 +67,10 @@ static const char *display_name(const char *name) {
 
 /* Reads every frame of an open SNDFILE, averaging channels. */
 static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
-                                     const char *name, intomo_audio *out,
-                                     intomo_error *err) {
+                                     const char *name, double max_duration_s,
+                                     intomo_audio *out, intomo_error *err) {
   const int channels = info->channels;
+  const double max_frames = max_duration_s * info->samplerate;
   float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
   size_t capacity = info->frames > 0 && (uint64_t)info->frames < SIZE_MAX / sizeof(float)
                         ? (size_t)info->frames
@@ -83,6 +86,14 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
   for (;;) {
     sf_count_t got = sf_readf_float(file, block, DECODE_BLOCK_FRAMES);
     if (got <= 0) break;
+    if ((double)(count + (size_t)got) > max_frames) {
+      free(block);
+      free(samples);
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "%s: the audio is longer than the %.0f s limit (raise it with "
+                              "--max-duration)",
+                              display_name(name), max_duration_s);
+    }
     if (count + (size_t)got > capacity) {
       size_t grown = capacity * 2 > count + (size_t)got ? capacity * 2 : count + (size_t)got;
       float *bigger = grown < SIZE_MAX / sizeof(float) ? realloc(samples, sizeof(float) * grown)
@@ -129,9 +140,55 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
   return INTOMO_OK;
 }
 
-intomo_status intomo_audio_decode_memory(const void *bytes, size_t byte_count,
-                                         const char *name, intomo_audio *out,
-                                         intomo_error *err) {
+/* Checks what an open SNDFILE holds, then reads it into *out. */
+static intomo_status decode_open(SNDFILE *file, const SF_INFO *info, const char *name,
+                                 double max_duration_s, intomo_audio *out,
+                                 intomo_error *err) {
+  if (info->channels < 1 || info->channels > DECODE_MAX_CHANNELS)
+    return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: unsupported channel count %d",
+                            display_name(name), info->channels);
+  if (info->samplerate < DECODE_MIN_RATE_HZ || info->samplerate > DECODE_MAX_RATE_HZ)
+    return intomo_error_set(err, INTOMO_ERR_FORMAT,
+                            "%s: sample rate %d Hz is outside 8000 .. 192000 Hz",
+                            display_name(name), info->samplerate);
+  if (info->frames > 0 && info->frames < SF_COUNT_MAX &&
+      (double)info->frames > max_duration_s * info->samplerate)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%s: %.1f minutes of audio is longer than the %.0f s limit (raise "
+                            "it with --max-duration)",
+                            display_name(name), (double)info->frames / info->samplerate / 60.0,
+                            max_duration_s);
+  /* Float files are read as they are (no clipping to +-1). */
+  sf_command(file, SFC_SET_NORM_FLOAT, NULL, SF_TRUE);
+  intomo_status status = read_all_frames(file, info, name, max_duration_s, out, err);
+  if (status != INTOMO_OK) return status;
+  out->sample_rate_hz = info->samplerate;
+  out->channel_count_in_file = info->channels;
+  SF_FORMAT_INFO format_info;
+  memset(&format_info, 0, sizeof format_info);
+  format_info.format = info->format & SF_FORMAT_TYPEMASK;
+  if (sf_command(NULL, SFC_GET_FORMAT_INFO, &format_info, sizeof format_info) == 0 &&
+      format_info.extension) {
+    snprintf(out->format_name, sizeof out->format_name, "%s", format_info.extension);
+    for (char *c = out->format_name; *c; c++)
+      if (*c >= 'a' && *c <= 'z') *c = (char)(*c - 'a' + 'A');
+  } else {
+    snprintf(out->format_name, sizeof out->format_name, "0x%x",
+             (unsigned)(info->format & SF_FORMAT_TYPEMASK));
+  }
+  return INTOMO_OK;
+}
+
+static void resolve_options(const intomo_decode_options *given, intomo_decode_options *o) {
+  memset(o, 0, sizeof *o);
+  if (given) *o = *given;
+  if (o->max_duration_s == 0.0) o->max_duration_s = DEFAULT_MAX_DURATION_S;
+  if (o->max_input_bytes == 0) o->max_input_bytes = DEFAULT_MAX_INPUT_BYTES;
+}
+
+static intomo_status decode_memory(const void *bytes, size_t byte_count, const char *name,
+                                   double max_duration_s, intomo_audio *out,
+                                   intomo_error *err) {
   if (!out) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output struct given");
   memset(out, 0, sizeof *out);
   if (!bytes && byte_count > 0)
@@ -149,48 +206,32 @@ intomo_status intomo_audio_decode_memory(const void *bytes, size_t byte_count,
                             "%s: not a sound file libsndfile can read (%s)",
                             display_name(name), sf_strerror(NULL));
   }
-  intomo_status status = INTOMO_OK;
-  if (info.channels < 1 || info.channels > DECODE_MAX_CHANNELS) {
-    status = intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: unsupported channel count %d",
-                              display_name(name), info.channels);
-  } else if (info.samplerate < DECODE_MIN_RATE_HZ || info.samplerate > DECODE_MAX_RATE_HZ) {
-    status = intomo_error_set(err, INTOMO_ERR_FORMAT,
-                              "%s: sample rate %d Hz is outside 8000 .. 192000 Hz",
-                              display_name(name), info.samplerate);
-  } else {
-    /* Float files are read as they are (no clipping to +-1). */
-    sf_command(file, SFC_SET_NORM_FLOAT, NULL, SF_TRUE);
-    status = read_all_frames(file, &info, name, out, err);
-  }
-  if (status == INTOMO_OK) {
-    out->sample_rate_hz = info.samplerate;
-    out->channel_count_in_file = info.channels;
-    SF_FORMAT_INFO format_info;
-    memset(&format_info, 0, sizeof format_info);
-    format_info.format = info.format & SF_FORMAT_TYPEMASK;
-    if (sf_command(NULL, SFC_GET_FORMAT_INFO, &format_info, sizeof format_info) == 0 &&
-        format_info.extension) {
-      snprintf(out->format_name, sizeof out->format_name, "%s", format_info.extension);
-      for (char *c = out->format_name; *c; c++)
-        if (*c >= 'a' && *c <= 'z') *c = (char)(*c - 'a' + 'A');
-    } else {
-      snprintf(out->format_name, sizeof out->format_name, "0x%x",
-               (unsigned)(info.format & SF_FORMAT_TYPEMASK));
-    }
-  }
+  intomo_status status = decode_open(file, &info, name, max_duration_s, out, err);
   sf_close(file);
   if (status != INTOMO_OK) intomo_audio_destroy(out);
   return status;
 }
 
+intomo_status intomo_audio_decode_memory(const void *bytes, size_t byte_count,
+                                         const char *name, intomo_audio *out,
+                                         intomo_error *err) {
+  return decode_memory(bytes, byte_count, name, DEFAULT_MAX_DURATION_S, out, err);
+}
+
 /* Reads a whole stream into memory. */
-static intomo_status read_stream(FILE *stream, const char *name, unsigned char **bytes,
-                                 size_t *size, intomo_error *err) {
+static intomo_status read_stream(FILE *stream, const char *name, size_t max_bytes,
+                                 unsigned char **bytes, size_t *size, intomo_error *err) {
   size_t capacity = 1 << 16, used = 0;
   unsigned char *buffer = malloc(capacity);
   if (!buffer)
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", name);
   for (;;) {
+    if (used >= max_bytes) {
+      free(buffer);
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "%s: more than %zu MiB of input; too long to read into memory",
+                              name, max_bytes >> 20);
+    }
     if (used == capacity) {
       unsigned char *bigger = capacity < SIZE_MAX / 2 ? realloc(buffer, capacity * 2) : NULL;
       if (!bigger) {
@@ -217,30 +258,53 @@ static intomo_status read_stream(FILE *stream, const char *name, unsigned char *
 
 intomo_status intomo_audio_decode_file(const char *path, intomo_audio *out,
                                        intomo_error *err) {
+  return intomo_audio_decode_file_with(path, NULL, out, err);
+}
+
+intomo_status intomo_audio_decode_file_with(const char *path,
+                                            const intomo_decode_options *options,
+                                            intomo_audio *out, intomo_error *err) {
   if (!out) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output struct given");
   memset(out, 0, sizeof *out);
   if (!path || !*path)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no input file given");
-  const int is_stdin = strcmp(path, "-") == 0;
-  const char *name = is_stdin ? "standard input" : path;
-  FILE *stream = stdin;
-  if (!is_stdin) {
-    struct stat st;
-    if (stat(path, &st) != 0)
-      return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
-    if (S_ISDIR(st.st_mode))
-      return intomo_error_set(err, INTOMO_ERR_IO, "%s: is a directory, not an audio file", path);
-    stream = fopen(path, "rb");
-    if (!stream)
-      return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  intomo_decode_options o;
+  resolve_options(options, &o);
+  if (!(o.max_duration_s > 0.0 && isfinite(o.max_duration_s)))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "the longest input must be a positive number of seconds");
+  if (strcmp(path, "-") == 0) {
+    /* A pipe cannot seek, which FLAC and Ogg need: read it all first. */
+    unsigned char *bytes = NULL;
+    size_t size = 0;
+    errno = 0;
+    intomo_status status = read_stream(stdin, "standard input", o.max_input_bytes, &bytes,
+                                       &size, err);
+    if (status != INTOMO_OK) return status;
+    status = decode_memory(bytes, size, "standard input", o.max_duration_s, out, err);
+    free(bytes);
+    return status;
   }
-  unsigned char *bytes = NULL;
-  size_t size = 0;
-  errno = 0;
-  intomo_status status = read_stream(stream, name, &bytes, &size, err);
-  if (!is_stdin) fclose(stream);
-  if (status != INTOMO_OK) return status;
-  status = intomo_audio_decode_memory(bytes, size, name, out, err);
-  free(bytes);
+  struct stat st;
+  if (stat(path, &st) != 0)
+    return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  if (S_ISDIR(st.st_mode))
+    return intomo_error_set(err, INTOMO_ERR_IO, "%s: is a directory, not an audio file", path);
+  if (S_ISREG(st.st_mode) && st.st_size == 0)
+    return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: the file is empty", path);
+  FILE *probe = fopen(path, "rb");
+  if (!probe)
+    return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  fclose(probe);
+  SF_INFO info;
+  memset(&info, 0, sizeof info);
+  SNDFILE *file = sf_open(path, SFM_READ, &info);
+  if (!file)
+    return intomo_error_set(err, INTOMO_ERR_FORMAT,
+                            "%s: not a sound file libsndfile can read (%s)", path,
+                            sf_strerror(NULL));
+  intomo_status status = decode_open(file, &info, path, o.max_duration_s, out, err);
+  sf_close(file);
+  if (status != INTOMO_OK) intomo_audio_destroy(out);
   return status;
 }

@@ -20,13 +20,28 @@ typedef struct intomo_audio {
   char format_name[64];       /* e.g. "WAV", "FLAC" (libsndfile's name) */
 } intomo_audio;
 
+/* Limits on what a decode may take in. Zero in any field means its default. */
+typedef struct intomo_decode_options {
+  double max_duration_s;   /* longer audio is refused before it is read;
+                              default 600 (10 minutes) */
+  size_t max_input_bytes;  /* standard input is read into memory up to this;
+                              default 1 GiB */
+} intomo_decode_options;
+
 /* Decodes the audio file at path; "-" reads standard input to its end first.
  * Any format libsndfile reads. Rejects: unreadable or empty files, non-audio
- * bytes, sample rates outside 8 kHz .. 192 kHz, NaN or infinite samples.
- * On success *out owns its samples (free with intomo_audio_destroy); on
- * failure *out is zeroed and err names path and the reason. */
+ * bytes, sample rates outside 8 kHz .. 192 kHz, NaN or infinite samples, and
+ * audio longer than 10 minutes (see intomo_audio_decode_file_with). A file is
+ * read block by block: memory is the mono samples, 4 bytes a frame. On
+ * success *out owns its samples (free with intomo_audio_destroy); on failure
+ * *out is zeroed and err names path and the reason. */
 intomo_status intomo_audio_decode_file(const char *path, intomo_audio *out,
                                        intomo_error *err);
+
+/* The same with explicit limits (options may be NULL for the defaults). */
+intomo_status intomo_audio_decode_file_with(const char *path,
+                                            const intomo_decode_options *options,
+                                            intomo_audio *out, intomo_error *err);
 
 /* The same from bytes in memory; name is used only in messages. The bytes are
  * not retained after the call. */
