@@ -90,7 +90,7 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
       free(block);
       free(samples);
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
-                              "%s: the audio is longer than the %.0f s limit (raise it with "
+                              "%s: the audio is longer than the %g s limit (raise it with "
                               "--max-duration)",
                               display_name(name), max_duration_s);
     }
@@ -154,9 +154,9 @@ static intomo_status decode_open(SNDFILE *file, const SF_INFO *info, const char 
   if (info->frames > 0 && info->frames < SF_COUNT_MAX &&
       (double)info->frames > max_duration_s * info->samplerate)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
-                            "%s: %.1f minutes of audio is longer than the %.0f s limit (raise "
+                            "%s: the audio lasts %.1f s, longer than the %g s limit (raise "
                             "it with --max-duration)",
-                            display_name(name), (double)info->frames / info->samplerate / 60.0,
+                            display_name(name), (double)info->frames / info->samplerate,
                             max_duration_s);
   /* Float files are read as they are (no clipping to +-1). */
   sf_command(file, SFC_SET_NORM_FLOAT, NULL, SF_TRUE);

@@ -189,6 +189,7 @@ expect_error "contour plot in missing dir" "cannot write" "$work/nodir/c.svg" --
 expect_error "target beyond the arm" "beyond the arm's reach" "$wav" -- fit "$wav" -o "$work/out.glb" --target 0,1,1
 expect_error "bad arm" "upper arm" "--upper-arm" -- fit "$wav" -o "$work/out.glb" --upper-arm 5
 expect_error "bad rig" "arm or none" "--rig" -- fit "$wav" -o "$work/out.glb" --rig legs
+expect_error "--max-duration" "longer than the 1 s limit" "$wav" -- fit "$wav" -o "$work/out.glb" --max-duration 1
 expect_error "unknown option" "unknown option" "--bogus" -- fit "$wav" -o "$work/out.glb" --bogus
 expect_error "unknown command" "unknown command" "frobnicate" -- frobnicate "$wav"
 

@@ -25,6 +25,12 @@ awk '/^```$/ { if (inside) exit; inside = 1; next } inside' "$src/docs/cli.md" >
 if diff -u "$work/help.md" "$work/help.txt" > "$work/help.diff"; then ok
 else bad "docs/cli.md does not quote 'intomo --help':"; cat "$work/help.diff" >&2; fi
 
+# 1b. The man page documents every option --help lists.
+for option in $(grep -oE -- "--[a-z][a-z0-9-]*" "$work/help.txt" | sort -u); do
+  if grep -qF -- "$(printf '%s' "$option" | sed 's/-/\\-/g')" "$src/docs/intomo.1"; then ok
+  else bad "docs/intomo.1 does not document $option"; fi
+done
+
 # 2. The README's console blocks: each "$ build/intomo ..." line, run, prints
 #    the lines under it.
 awk -v dir="$work/console" '

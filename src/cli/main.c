@@ -56,6 +56,7 @@ static const char USAGE[] =
     "                         above the voice's low pitch)\n"
     "  --f0-min HZ, --f0-max HZ  pitch search range (default 60 .. 800)\n"
     "  --hop S                frame hop in seconds (default 0.01)\n"
+    "  --max-duration S       refuse longer input before reading it (default 600)\n"
     "  --max-gap S            unvoiced gaps up to S seconds are bridged (default 0.3);\n"
     "                         a longer pause splits the voice, and the motion follows\n"
     "                         the longest stretch ...\n"
@@ -97,6 +98,7 @@ typedef struct cli_options {
   int via_given;
   double via_time_s[CLI_MAX_VIA];
   intomo_segment_options segment;
+  intomo_decode_options decode;
   intomo_rig_kind rig;
   intomo_arm arm;
   intomo_fit_endpoints endpoints;
@@ -167,7 +169,7 @@ static int is_value_option(const char *arg) {
       "-o", "--output", "--csv", "--report", "--plot", "--start", "--target",
       "--start-velocity", "--feature", "--duration", "--fps", "--jerk-weight", "--f0-min",
       "--f0-max", "--hop", "--max-gap", "--segments", "--rig", "--shoulder", "--upper-arm",
-      "--forearm", "--via", "--k", "--min-prominence",
+      "--forearm", "--max-duration", "--via", "--k", "--min-prominence",
       "--min-prominence-fraction", "--min-distance", "--min-segment"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
@@ -284,6 +286,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     } else if (strcmp(arg, "--hop") == 0) {
       if (!(number > 0.0)) return fail("--hop %s: must be greater than 0%s", value, "");
       o->contour.hop_s = number;
+    } else if (strcmp(arg, "--max-duration") == 0) {
+      if (!(number > 0.0)) return fail("--max-duration %s: must be greater than 0%s", value, "");
+      o->decode.max_duration_s = number;
     } else if (strcmp(arg, "--upper-arm") == 0) {
       o->arm.upper_arm_m = number;
     } else if (strcmp(arg, "--forearm") == 0) {
@@ -357,7 +362,7 @@ static int load_contour(const cli_options *o, intomo_contour *contour, input_inf
   intomo_error err;
   intomo_audio audio;
   double started = now_s();
-  if (intomo_audio_decode_file(o->input, &audio, &err) != INTOMO_OK)
+  if (intomo_audio_decode_file_with(o->input, &o->decode, &audio, &err) != INTOMO_OK)
     return fail("%s%s", err.message, "");
   info->decode_s = now_s() - started;
   started = now_s();
