@@ -39,3 +39,9 @@ add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh
 add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh
   ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(install PROPERTIES TIMEOUT 180)
+
+# The bad-input suite: broken and extreme files and options are refused cleanly.
+add_executable(make_bad_inputs make_bad_inputs.c)
+target_link_libraries(make_bad_inputs PRIVATE intomo_warnings m)
+add_test(NAME bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.sh
+  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:make_bad_inputs> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
