@@ -6,7 +6,7 @@ DEMO_INPUT ?= samples/three-accents.wav
 DEMO_OUT ?= out
 PREFIX ?= /usr/local
 
-.PHONY: all deps build demo check check-sanitize samples bench install clean
+.PHONY: all deps build demo check check-sanitize check-valgrind samples bench install clean
 
 all: build
 
@@ -37,6 +37,13 @@ check-sanitize: deps
 	cmake --build $(SANITIZE_DIR) -j $(JOBS)
 	cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS)
+
+# The end-to-end tests with every intomo run under valgrind memcheck: any
+# memory error or leak fails them.
+check-valgrind: build
+	INTOMO_REAL=$(abspath $(BUILD_DIR))/intomo bash tests/cli_test.sh tests/valgrind-intomo . $(BUILD_DIR)
+	INTOMO_REAL=$(abspath $(BUILD_DIR))/intomo bash tests/bad_input_test.sh tests/valgrind-intomo \
+	  $(BUILD_DIR)/tests/make_bad_inputs . $(BUILD_DIR)
 
 # Benchmarks (not tests); results and their commands are in docs/performance.md.
 bench: build
