@@ -368,6 +368,7 @@ intomo_status intomo_fit(const intomo_contour *contour, const intomo_fit_endpoin
       .speed_epsilon_m_per_s = o.speed_epsilon_m_per_s,
       .max_iterations = o.max_iterations,
       .max_solve_time_s = o.max_solve_time_s,
+      .solver_log = o.solver_log,
   };
   intomo_fit_solution solution;
   status = intomo_fit_ceres_solve(&problem, trajectory, &solution, err);

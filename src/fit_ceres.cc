@@ -314,6 +314,10 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   ceres::Solver::Summary summary;
   SolveStage<3>(p, t, std::max(1e-3, p->max_solve_time_s - spent_s), &states, &k_value, &summary);
+  if (p->solver_log) {
+    std::fprintf(stderr, "Ceres, along the line: %s\n", line_summary.BriefReport().c_str());
+    std::fprintf(stderr, "Ceres, in 3-D: %s\n", summary.BriefReport().c_str());
+  }
   const auto finished = std::chrono::steady_clock::now();
 
   solution->k_m_per_s = k_value;
@@ -350,8 +354,10 @@ extern "C" intomo_status intomo_fit_ceres_solve(const intomo_fit_problem* proble
     if (!solution)
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: no solution struct given");
     std::memset(solution, 0, sizeof *solution);
-    // Ceres logs through glog; keep its warnings off the user's terminal.
-    FLAGS_minloglevel = google::GLOG_ERROR;
+    // Ceres logs through glog: off the user's terminal unless asked for
+    // (FATAL is the lowest level glog cannot silence, and it aborts anyway).
+    FLAGS_logtostderr = true;
+    FLAGS_minloglevel = problem->solver_log ? google::GLOG_INFO : google::GLOG_FATAL;
     return Solve(problem, trajectory, solution, err);
   } catch (const std::bad_alloc&) {
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "fit: out of memory");

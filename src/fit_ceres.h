@@ -25,6 +25,7 @@ typedef struct intomo_fit_problem {
   double speed_epsilon_m_per_s;
   int max_iterations;
   double max_solve_time_s;
+  int solver_log;           /* 1: glog and the Ceres summaries to stderr */
 } intomo_fit_problem;
 
 typedef struct intomo_fit_solution {

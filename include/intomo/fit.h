@@ -55,6 +55,9 @@ typedef struct intomo_fit_options {
   double speed_epsilon_m_per_s; /* smoothing of |V|; default 1e-4 */
   int max_iterations;      /* default 200 */
   double max_solve_time_s; /* default 10 */
+  int solver_log;          /* 1: Ceres's own log (glog) and its summary reach
+                              standard error; 0 (default): silent. glog's
+                              level is process-wide state. */
 } intomo_fit_options;
 
 /* One segment of the fitted motion, in motion time. */

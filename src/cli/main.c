@@ -49,7 +49,8 @@ static const char USAGE[] =
     "  --jerk-weight W        smoothness: each segment's jerk integral is weighted\n"
     "                         by W * h^4, h the segment's duration (default 1e-5)\n"
     "  -q, --quiet            print nothing but errors\n"
-    "  -v, --verbose          also print how long each stage took\n"
+    "  -v, --verbose          also print how long each stage took, and Ceres's\n"
+    "                         reports on standard error\n"
     "\n"
     "analysis options (fit and contour):\n"
     "  --feature pitch|loudness  what drives the speed (default pitch: semitones\n"
@@ -197,6 +198,7 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       takes_value = 0;
     } else if (strcmp(arg, "-v") == 0 || strcmp(arg, "--verbose") == 0) {
       o->verbose = 1;
+      o->fit.solver_log = 1;
       takes_value = 0;
     } else if (strcmp(arg, "--free-end") == 0) {
       o->fit.end_condition = INTOMO_END_FREE;
