@@ -77,6 +77,11 @@ cmp -s "$work/c.csv" "$work/c2.csv" && grep -q '<path class="f0"' "$work/c2.svg"
 # -v adds the stage timings; -q prints nothing.
 "$cli" fit "$wav" -o "$work/t.glb" -v > "$work/t.out" && grep -Eq "^stages: decode [0-9.]+ ms, analyse [0-9.]+ ms, segment [0-9.]+ ms, fit [0-9.]+ ms .*export [0-9.]+ ms$" "$work/t.out" && ok || bad "-v: $(cat "$work/t.out")"
 [ -z "$("$cli" fit "$wav" -o "$work/t.glb" -q -v)" ] && ok || bad "-q is not quiet"
+# Ceres's log stays off the terminal unless -v asks for it.
+"$cli" fit "$src/samples/three-accents.wav" -o "$work/t.glb" 2> "$work/t.err" > /dev/null
+[ ! -s "$work/t.err" ] && ok || bad "a plain fit wrote to stderr: $(cat "$work/t.err")"
+"$cli" fit "$src/samples/three-accents.wav" -o "$work/t.glb" -v 2> "$work/t.err" > /dev/null
+grep -q "Ceres Solver Report" "$work/t.err" && ok || bad "-v did not show the Ceres report"
 
 # Help and version.
 "$cli" --help | grep -q "intomo fit INPUT" && ok || bad "--help"
