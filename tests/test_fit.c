@@ -246,7 +246,39 @@ static void test_chains(void) {
   }
 }
 
+/* An iteration budget too small to converge: the fit still returns a
+ * trajectory that ends at the target, and says it stopped early. */
+static void test_budget(void) {
+  intomo_trajectory truth;
+  chain_make(6, 4242u, 0.25, 0.6, &truth);
+  const double T = intomo_trajectory_duration_s(&truth);
+  size_t n = (size_t)floor(T / HOP_S + 1e-9) + 1;
+  double *feature = malloc(n * sizeof(double));
+  for (size_t j = 0; j < n; j++) feature[j] = 1.0 + chain_speed_at(&truth, fmin(j * HOP_S, T));
+  intomo_contour c;
+  make_contour(feature, n, &c);
+  double via[5];
+  for (int i = 0; i < 5; i++) via[i] = truth.knots[i + 1].time_s;
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  e.start_velocity_m_per_s[0] = 0.3; /* sideways: the 3-D stage has work to do */
+  intomo_fit_options o = {0};
+  o.max_iterations = 1;
+  intomo_trajectory t;
+  intomo_fit_report r;
+  CHECK_STATUS(intomo_fit(&c, &e, via, 5, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK(!r.converged);
+  CHECK_CONTAINS(r.termination, "NO_CONVERGENCE");
+  CHECK(r.end_point_error_m <= 1e-9);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  intomo_contour_destroy(&c);
+  intomo_trajectory_destroy(&truth);
+  free(feature);
+}
+
 int main(void) {
+  test_budget();
   test_chains();
   test_recovers_minimum_jerk();
   test_free_end();
