@@ -43,6 +43,7 @@ add_library(intomo STATIC
   src/rig.c
   src/export.c
   src/gltf_write.cc
+  src/text.c
   src/plot.c
   src/report.c)
 target_include_directories(intomo PUBLIC

@@ -5,7 +5,6 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,6 +13,7 @@
 #include <unistd.h>
 
 #include "gltf_write.h"
+#include "text.h"
 
 static const double DEFAULT_FPS = 60.0;
 static const double MIN_FPS = 1.0;
@@ -258,46 +258,6 @@ intomo_status intomo_export_gltf_file(const char *path, const intomo_trajectory 
   return status;
 }
 
-/* A growing text buffer for CSV. */
-typedef struct text_buffer {
-  char *data;
-  size_t size, capacity;
-  int failed;
-} text_buffer;
-
-static void text_append(text_buffer *b, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-
-static void text_append(text_buffer *b, const char *format, ...) {
-  if (b->failed) return;
-  for (;;) {
-    va_list args;
-    va_start(args, format);
-    int n = vsnprintf(b->data ? b->data + b->size : NULL, b->data ? b->capacity - b->size : 0,
-                      format, args);
-    va_end(args);
-    if (n < 0) {
-      b->failed = 1;
-      return;
-    }
-    if (b->data && b->size + (size_t)n < b->capacity) {
-      b->size += (size_t)n;
-      return;
-    }
-    size_t wanted = b->capacity * 2 + (size_t)n + 256;
-    char *bigger = realloc(b->data, wanted);
-    if (!bigger) {
-      b->failed = 1;
-      return;
-    }
-    b->data = bigger;
-    b->capacity = wanted;
-  }
-}
-
 intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
                                        const intomo_contour *contour,
                                        const intomo_fit_report *report, double fps,
@@ -313,25 +273,19 @@ intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
   status = intomo_clip_key_times(intomo_trajectory_duration_s(trajectory), fps, &times,
                                  &key_count, err);
   if (status != INTOMO_OK) return status;
-  text_buffer b = {0};
-  text_append(&b, "time_s,audio_time_s,x,y,z,vx,vy,vz,speed,target_speed\n");
+  intomo_text b = {0};
+  intomo_text_append(&b, "time_s,audio_time_s,x,y,z,vx,vy,vz,speed,target_speed\n");
   for (size_t i = 0; i < key_count; i++) {
     intomo_trajectory_sample at;
     intomo_trajectory_eval(trajectory, times[i], &at);
     const double *p = at.position_m, *v = at.velocity_m_per_s;
     double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    text_append(&b, "%.6f,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", times[i],
+    intomo_text_append(&b, "%.6f,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", times[i],
                 report->active_start_s + times[i] * report->audio_per_motion_s, p[0], p[1], p[2],
                 v[0], v[1], v[2], speed, intomo_fit_target_speed(contour, report, times[i]));
   }
   free(times);
-  if (b.failed) {
-    free(b.data);
-    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "CSV: out of memory");
-  }
-  csv->data = (unsigned char *)b.data;
-  csv->size = b.size;
-  return INTOMO_OK;
+  return intomo_text_finish(&b, "CSV", csv, err);
 }
 
 intomo_status intomo_export_contour_csv_memory(const intomo_contour *c, intomo_bytes *csv,
@@ -340,18 +294,12 @@ intomo_status intomo_export_contour_csv_memory(const intomo_contour *c, intomo_b
   memset(csv, 0, sizeof *csv);
   if (!c || !c->time_s || !c->f0_hz || !c->voiced_prob || !c->loudness_db || !c->feature)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "CSV: no contour given");
-  text_buffer b = {0};
-  text_append(&b, "time_s,f0_hz,voiced_prob,loudness_db,feature\n");
+  intomo_text b = {0};
+  intomo_text_append(&b, "time_s,f0_hz,voiced_prob,loudness_db,feature\n");
   for (size_t i = 0; i < c->frame_count; i++)
-    text_append(&b, "%.6f,%.4f,%.4f,%.3f,%.6f\n", c->time_s[i], c->f0_hz[i], c->voiced_prob[i],
+    intomo_text_append(&b, "%.6f,%.4f,%.4f,%.3f,%.6f\n", c->time_s[i], c->f0_hz[i], c->voiced_prob[i],
                 c->loudness_db[i], c->feature[i]);
-  if (b.failed) {
-    free(b.data);
-    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "CSV: out of memory");
-  }
-  csv->data = (unsigned char *)b.data;
-  csv->size = b.size;
-  return INTOMO_OK;
+  return intomo_text_finish(&b, "CSV", csv, err);
 }
 
 /* --- atomic writes ------------------------------------------------------- */

@@ -2,8 +2,9 @@
  * with the peaks and via-points marked, as a self-contained SVG. */
 #include "intomo/plot.h"
 
+#include "text.h"
+
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -41,104 +42,32 @@ static const char *const COLOR_AXIS = "#333333";
 static const char *const COLOR_TEXT = "#222222";
 static const char *const COLOR_MUTED = "#555555";
 
-/* --- a growing text buffer ------------------------------------------------ */
-
-typedef struct svg_buffer {
-  char *data;
-  size_t size, capacity;
-  int failed;
-} svg_buffer;
-
-static void svg_append(svg_buffer *b, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-
-static void svg_append(svg_buffer *b, const char *format, ...) {
-  if (b->failed) return;
-  for (;;) {
-    va_list args;
-    va_start(args, format);
-    int n = vsnprintf(b->data ? b->data + b->size : NULL, b->data ? b->capacity - b->size : 0,
-                      format, args);
-    va_end(args);
-    if (n < 0) {
-      b->failed = 1;
-      return;
-    }
-    if (b->data && b->size + (size_t)n < b->capacity) {
-      b->size += (size_t)n;
-      return;
-    }
-    size_t wanted = b->capacity * 2 + (size_t)n + 1024;
-    char *bigger = realloc(b->data, wanted);
-    if (!bigger) {
-      b->failed = 1;
-      return;
-    }
-    b->data = bigger;
-    b->capacity = wanted;
-  }
-}
-
-/* Length of the valid UTF-8 sequence at s (at most `left` bytes), or 0 when
- * the bytes there are not one (overlong, surrogate, beyond U+10FFFF,
- * truncated). */
-static size_t utf8_sequence_length(const unsigned char *s, size_t left) {
-  unsigned char c = s[0];
-  size_t n;
-  unsigned long cp;
-  if (c < 0x80) return 1;
-  if (c >= 0xC2 && c <= 0xDF) {
-    n = 2;
-    cp = c & 0x1Fu;
-  } else if (c >= 0xE0 && c <= 0xEF) {
-    n = 3;
-    cp = c & 0x0Fu;
-  } else if (c >= 0xF0 && c <= 0xF4) {
-    n = 4;
-    cp = c & 0x07u;
-  } else {
-    return 0;
-  }
-  if (left < n) return 0;
-  for (size_t i = 1; i < n; i++) {
-    if ((s[i] & 0xC0u) != 0x80u) return 0;
-    cp = (cp << 6) | (s[i] & 0x3Fu);
-  }
-  if ((n == 3 && cp < 0x800) || (n == 4 && cp < 0x10000) || cp > 0x10FFFF ||
-      (cp >= 0xD800 && cp <= 0xDFFF))
-    return 0;
-  return n;
-}
-
 /* Appends text as XML character data or attribute content: the five XML
  * specials as entities, control characters XML 1.0 forbids as spaces,
  * invalid UTF-8 as U+FFFD; at most max_code_points, then an ellipsis. */
-static void svg_append_escaped(svg_buffer *b, const char *text, size_t max_code_points) {
+static void svg_append_escaped(intomo_text *b, const char *text, size_t max_code_points) {
   const unsigned char *s = (const unsigned char *)text;
   size_t left = strlen(text), written = 0;
   while (left > 0) {
     if (written == max_code_points) {
-      svg_append(b, "\xE2\x80\xA6"); /* U+2026 HORIZONTAL ELLIPSIS */
+      intomo_text_append(b, "\xE2\x80\xA6"); /* U+2026 HORIZONTAL ELLIPSIS */
       return;
     }
-    size_t n = utf8_sequence_length(s, left);
+    size_t n = intomo_utf8_sequence_length(s, left);
     if (n == 0) {
-      svg_append(b, "\xEF\xBF\xBD"); /* U+FFFD REPLACEMENT CHARACTER */
+      intomo_text_append(b, "\xEF\xBF\xBD"); /* U+FFFD REPLACEMENT CHARACTER */
       n = 1;
     } else if (n == 1) {
       switch (s[0]) {
-        case '&': svg_append(b, "&amp;"); break;
-        case '<': svg_append(b, "&lt;"); break;
-        case '>': svg_append(b, "&gt;"); break;
-        case '"': svg_append(b, "&quot;"); break;
-        case '\'': svg_append(b, "&apos;"); break;
-        default: svg_append(b, "%c", s[0] < 0x20 || s[0] == 0x7F ? ' ' : (char)s[0]); break;
+        case '&': intomo_text_append(b, "&amp;"); break;
+        case '<': intomo_text_append(b, "&lt;"); break;
+        case '>': intomo_text_append(b, "&gt;"); break;
+        case '"': intomo_text_append(b, "&quot;"); break;
+        case '\'': intomo_text_append(b, "&apos;"); break;
+        default: intomo_text_append(b, "%c", s[0] < 0x20 || s[0] == 0x7F ? ' ' : (char)s[0]); break;
       }
     } else {
-      svg_append(b, "%.*s", (int)n, (const char *)s);
+      intomo_text_append(b, "%.*s", (int)n, (const char *)s);
     }
     s += n;
     left -= n;
@@ -311,155 +240,155 @@ static intomo_status check_inputs(const intomo_trajectory *t, const intomo_conto
 /* --- drawing -------------------------------------------------------------- */
 
 /* The XML prolog, the svg element, its title and a white background. */
-static void svg_open(svg_buffer *b, double height, const char *title) {
-  svg_append(b, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-  svg_append(b, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" "
+static void svg_open(intomo_text *b, double height, const char *title) {
+  intomo_text_append(b, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+  intomo_text_append(b, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" "
                 "viewBox=\"0 0 %.0f %.0f\" font-family=\"system-ui, -apple-system, "
                 "'Segoe UI', Roboto, Helvetica, Arial, sans-serif\" font-size=\"13\">\n",
              CANVAS_WIDTH, height, CANVAS_WIDTH, height);
-  svg_append(b, "<title>");
+  intomo_text_append(b, "<title>");
   svg_append_escaped(b, title, TITLE_MAX_CODE_POINTS);
-  svg_append(b, "</title>\n");
-  svg_append(b, "<rect width=\"%.0f\" height=\"%.0f\" fill=\"#ffffff\"/>\n", CANVAS_WIDTH,
+  intomo_text_append(b, "</title>\n");
+  intomo_text_append(b, "<rect width=\"%.0f\" height=\"%.0f\" fill=\"#ffffff\"/>\n", CANVAS_WIDTH,
              height);
 }
 
-static void draw_header(svg_buffer *b, const intomo_trajectory *t, const intomo_fit_report *r,
+static void draw_header(intomo_text *b, const intomo_trajectory *t, const intomo_fit_report *r,
                         const char *title) {
-  svg_append(b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
+  intomo_text_append(b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
                 "font-weight=\"600\" fill=\"%s\">", AREA_LEFT, COLOR_TEXT);
   svg_append_escaped(b, title ? title : "intomo fit", TITLE_MAX_CODE_POINTS);
-  svg_append(b, "</text>\n");
+  intomo_text_append(b, "</text>\n");
   size_t segments = r->segment_count > 0 ? r->segment_count : t->knot_count - 1;
-  svg_append(b, "<text class=\"subtitle\" x=\"%.2f\" y=\"48\" fill=\"%s\">", AREA_LEFT,
+  intomo_text_append(b, "<text class=\"subtitle\" x=\"%.2f\" y=\"48\" fill=\"%s\">", AREA_LEFT,
              COLOR_MUTED);
   if (isfinite(r->r_squared))
-    svg_append(b, "R\xC2\xB2 = %.3f", r->r_squared);
+    intomo_text_append(b, "R\xC2\xB2 = %.3f", r->r_squared);
   else
-    svg_append(b, "R\xC2\xB2 = n/a");
-  svg_append(b, ", %zu segment%s</text>\n", segments, segments == 1 ? "" : "s");
+    intomo_text_append(b, "R\xC2\xB2 = n/a");
+  intomo_text_append(b, ", %zu segment%s</text>\n", segments, segments == 1 ? "" : "s");
 }
 
 /* The legend: one row, right-aligned on the subtitle's line. */
-static void draw_legend(svg_buffer *b) {
+static void draw_legend(intomo_text *b) {
   const double y = 44.0;
   double x = 444.0;
-  svg_append(b, "<g class=\"legend\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
-  svg_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+  intomo_text_append(b, "<g class=\"legend\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
+  intomo_text_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                 "stroke-width=\"2.5\" stroke-dasharray=\"7 4\"/>", x, y, x + 26.0, y,
              COLOR_TARGET);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">target speed k\xC2\xB7P(t)</text>\n", x + 32.0,
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\">target speed k\xC2\xB7P(t)</text>\n", x + 32.0,
              y + 4.0);
   x += 166.0;
-  svg_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+  intomo_text_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                 "stroke-width=\"2.2\"/>", x, y, x + 26.0, y, COLOR_HAND);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">hand speed |V(t)|</text>\n", x + 32.0, y + 4.0);
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\">hand speed |V(t)|</text>\n", x + 32.0, y + 4.0);
   x += 150.0;
-  svg_append(b, "<path d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"/>", x + 6.0, y + 4.0,
+  intomo_text_append(b, "<path d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"/>", x + 6.0, y + 4.0,
              COLOR_PEAK);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">peak</text>\n", x + 16.0, y + 4.0);
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\">peak</text>\n", x + 16.0, y + 4.0);
   x += 54.0;
-  svg_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+  intomo_text_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                 "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>", x + 6.0, y - 7.0, x + 6.0,
              y + 6.0, COLOR_VIA);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\">via-point</text>\n", x + 14.0, y + 4.0);
-  svg_append(b, "</g>\n");
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\">via-point</text>\n", x + 14.0, y + 4.0);
+  intomo_text_append(b, "</g>\n");
 }
 
-static void draw_axes(svg_buffer *b, const plot_axes *a) {
-  svg_append(b, "<g class=\"axes\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
+static void draw_axes(intomo_text *b, const plot_axes *a) {
+  intomo_text_append(b, "<g class=\"axes\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
   int decimals = step_decimals(a->x_step_s);
   for (long i = 0;; i++) {
     double value = (double)i * a->x_step_s;
     if (value > a->duration_s * (1.0 + 1e-9)) break;
     if (a->x_labels)
-      svg_append(b, "<g class=\"tick-x\" transform=\"translate(%.2f,0)\">"
+      intomo_text_append(b, "<g class=\"tick-x\" transform=\"translate(%.2f,0)\">"
                     "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
                     "<line y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>"
                     "<text y=\"%.2f\" text-anchor=\"middle\">%.*f</text></g>\n",
                  axis_x(a, value), a->top, a->bottom, COLOR_GRID, a->bottom,
                  a->bottom + 5.0, COLOR_AXIS, a->bottom + 19.0, decimals, value);
     else
-      svg_append(b, "<line x1=\"%.2f\" x2=\"%.2f\" y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>\n",
+      intomo_text_append(b, "<line x1=\"%.2f\" x2=\"%.2f\" y1=\"%.2f\" y2=\"%.2f\" stroke=\"%s\"/>\n",
                  axis_x(a, value), axis_x(a, value), a->top, a->bottom, COLOR_GRID);
   }
   decimals = step_decimals(a->y_step);
   for (long i = 0;; i++) {
     double value = a->y_min + (double)i * a->y_step;
     if (value > a->y_max + 1e-9 * fabs(a->y_max - a->y_min)) break;
-    svg_append(b, "<g class=\"tick-y\" transform=\"translate(0,%.2f)\">"
+    intomo_text_append(b, "<g class=\"tick-y\" transform=\"translate(0,%.2f)\">"
                   "<line x1=\"%.2f\" x2=\"%.2f\" stroke=\"%s\"/>"
                   "<line x1=\"%.2f\" x2=\"%.2f\" stroke=\"%s\"/>"
                   "<text x=\"%.2f\" dy=\"0.32em\" text-anchor=\"end\">%.*f</text></g>\n",
                axis_y(a, value), AREA_LEFT, AREA_RIGHT, COLOR_GRID, AREA_LEFT - 5.0,
                AREA_LEFT, COLOR_AXIS, AREA_LEFT - 8.0, decimals, value);
   }
-  svg_append(b, "<path class=\"frame\" d=\"M %.2f,%.2f V %.2f H %.2f\" fill=\"none\" "
+  intomo_text_append(b, "<path class=\"frame\" d=\"M %.2f,%.2f V %.2f H %.2f\" fill=\"none\" "
                 "stroke=\"%s\"/>\n", AREA_LEFT, a->top, a->bottom, AREA_RIGHT, COLOR_AXIS);
   if (a->x_labels)
-    svg_append(b, "<text class=\"x-label\" x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" "
+    intomo_text_append(b, "<text class=\"x-label\" x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" "
                   "font-size=\"13\">time (s)</text>\n", (AREA_LEFT + AREA_RIGHT) / 2.0,
                a->bottom + 42.0);
-  svg_append(b, "<text class=\"y-label\" transform=\"translate(22,%.2f) rotate(-90)\" "
+  intomo_text_append(b, "<text class=\"y-label\" transform=\"translate(22,%.2f) rotate(-90)\" "
                 "text-anchor=\"middle\" font-size=\"13\">%s</text>\n",
              (a->top + a->bottom) / 2.0, a->y_label);
-  svg_append(b, "</g>\n");
+  intomo_text_append(b, "</g>\n");
 }
 
 /* Each via-point: a dashed vertical line, labelled with its time above the
  * plot area unless the previous label is too close (the time is then in the
  * line's tooltip only). */
-static void draw_vias(svg_buffer *b, const plot_axes *a, const intomo_trajectory *t) {
+static void draw_vias(intomo_text *b, const plot_axes *a, const intomo_trajectory *t) {
   double last_label_x = -INFINITY;
   for (size_t k = 1; k + 1 < t->knot_count; k++) {
     double time_s = t->knots[k].time_s, x = axis_x(a, time_s);
-    svg_append(b, "<g class=\"via\"><title>via-point at %.3f s</title>"
+    intomo_text_append(b, "<g class=\"via\"><title>via-point at %.3f s</title>"
                   "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                   "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>",
                time_s, x, a->top, x, a->bottom, COLOR_VIA);
     if (x - last_label_x >= VIA_LABEL_MIN_GAP) {
-      svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" font-size=\"11\" "
+      intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"middle\" font-size=\"11\" "
                     "fill=\"%s\">%.2f s</text>",
                  x, a->top - 5.0, COLOR_VIA, time_s);
       last_label_x = x;
     }
-    svg_append(b, "</g>\n");
+    intomo_text_append(b, "</g>\n");
   }
 }
 
-static void draw_target(svg_buffer *b, const plot_axes *a, const intomo_contour *c,
+static void draw_target(intomo_text *b, const plot_axes *a, const intomo_contour *c,
                         const intomo_fit_report *r) {
-  svg_append(b, "<path class=\"target-speed\" fill=\"none\" stroke=\"%s\" "
+  intomo_text_append(b, "<path class=\"target-speed\" fill=\"none\" stroke=\"%s\" "
                 "stroke-width=\"2.5\" stroke-dasharray=\"7 4\" stroke-linejoin=\"round\" d=\"",
              COLOR_TARGET);
   const char *command = "M";
   for (size_t j = c->active_first; j <= c->active_last; j++) {
     double time_s = fmin(fmax(frame_motion_time_s(c, r, j), 0.0), a->duration_s);
-    svg_append(b, "%s%.2f,%.2f", command, axis_x(a, time_s),
+    intomo_text_append(b, "%s%.2f,%.2f", command, axis_x(a, time_s),
                axis_y(a, r->k_m_per_s * c->feature[j]));
     command = " L";
   }
-  svg_append(b, "\"/>\n");
+  intomo_text_append(b, "\"/>\n");
 }
 
-static void draw_hand(svg_buffer *b, const plot_axes *a, const double *times,
+static void draw_hand(intomo_text *b, const plot_axes *a, const double *times,
                       const double *speeds, size_t count) {
-  svg_append(b, "<path class=\"hand-speed\" fill=\"none\" stroke=\"%s\" stroke-width=\"2.2\" "
+  intomo_text_append(b, "<path class=\"hand-speed\" fill=\"none\" stroke=\"%s\" stroke-width=\"2.2\" "
                 "stroke-linejoin=\"round\" d=\"", COLOR_HAND);
   for (size_t i = 0; i < count; i++)
-    svg_append(b, "%s%.2f,%.2f", i == 0 ? "M" : " L", axis_x(a, times[i]),
+    intomo_text_append(b, "%s%.2f,%.2f", i == 0 ? "M" : " L", axis_x(a, times[i]),
                axis_y(a, speeds[i]));
-  svg_append(b, "\"/>\n");
+  intomo_text_append(b, "\"/>\n");
 }
 
-static void draw_peaks(svg_buffer *b, const plot_axes *a, const intomo_contour *c,
+static void draw_peaks(intomo_text *b, const plot_axes *a, const intomo_contour *c,
                        const intomo_fit_report *r, const intomo_segmentation *g) {
   if (!g) return;
   for (size_t i = 0; i < g->peak_count; i++) {
     double time_s = (g->peaks[i].time_s - r->active_start_s) / r->audio_per_motion_s;
     double clamped = fmin(fmax(time_s, 0.0), a->duration_s);
     double speed = target_speed_at(c, r, clamped);
-    svg_append(b, "<path class=\"peak\" d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"><title>"
+    intomo_text_append(b, "<path class=\"peak\" d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"><title>"
                   "peak at %.3f s</title></path>\n",
                axis_x(a, clamped), axis_y(a, speed) - 2.0, COLOR_PEAK, time_s);
   }
@@ -475,7 +404,7 @@ typedef struct path_view {
   const char *klass, *caption, *across_label, *up_label;
 } path_view;
 
-static void draw_path_view(svg_buffer *b, const path_view *v, const intomo_trajectory *t,
+static void draw_path_view(intomo_text *b, const path_view *v, const intomo_trajectory *t,
                            const double *times, size_t count) {
   double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
   for (size_t i = 0; i < count; i++) {
@@ -495,40 +424,40 @@ static void draw_path_view(svg_buffer *b, const path_view *v, const intomo_traje
   const double cx = 0.5 * (v->left + v->right), cy = 0.5 * (VIEW_TOP + VIEW_BOTTOM);
 #define VIEW_X(u) (cx + ((u) - mid_u) * scale)
 #define VIEW_Y(w) (cy - ((w) - mid_w) * scale)
-  svg_append(b, "<g class=\"%s\" font-size=\"12\" fill=\"%s\">\n", v->klass, COLOR_TEXT);
-  svg_append(b, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"none\" "
+  intomo_text_append(b, "<g class=\"%s\" font-size=\"12\" fill=\"%s\">\n", v->klass, COLOR_TEXT);
+  intomo_text_append(b, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"none\" "
                 "stroke=\"%s\"/>\n", v->left, VIEW_TOP, width, height, COLOR_GRID);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" font-weight=\"600\">%s</text>\n", v->left,
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\" font-weight=\"600\">%s</text>\n", v->left,
              VIEW_TOP - 10.0, v->caption);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\" fill=\"%s\">%s</text>\n",
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\" text-anchor=\"end\" fill=\"%s\">%s</text>\n",
              v->right, VIEW_BOTTOM + 18.0, COLOR_MUTED, v->across_label);
-  svg_append(b, "<text x=\"%.2f\" y=\"%.2f\" fill=\"%s\">%s</text>\n", v->left + 4.0,
+  intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\" fill=\"%s\">%s</text>\n", v->left + 4.0,
              VIEW_TOP + 14.0, COLOR_MUTED, v->up_label);
   /* A 10 cm scale bar. */
-  svg_append(b, "<path d=\"M %.2f,%.2f h %.2f\" stroke=\"%s\" stroke-width=\"2\"/>"
+  intomo_text_append(b, "<path d=\"M %.2f,%.2f h %.2f\" stroke=\"%s\" stroke-width=\"2\"/>"
                 "<text x=\"%.2f\" y=\"%.2f\" fill=\"%s\">10 cm</text>\n",
              v->left, VIEW_BOTTOM + 14.0, 0.1 * scale, COLOR_AXIS, v->left + 0.1 * scale + 6.0,
              VIEW_BOTTOM + 18.0, COLOR_MUTED);
-  svg_append(b, "<path class=\"path\" fill=\"none\" stroke=\"%s\" stroke-width=\"2\" d=\"",
+  intomo_text_append(b, "<path class=\"path\" fill=\"none\" stroke=\"%s\" stroke-width=\"2\" d=\"",
              COLOR_HAND);
   for (size_t i = 0; i < count; i++) {
     intomo_trajectory_sample at;
     intomo_trajectory_eval(t, times[i], &at);
-    svg_append(b, "%s%.2f,%.2f", i ? " L" : "M",
+    intomo_text_append(b, "%s%.2f,%.2f", i ? " L" : "M",
                VIEW_X(v->across_sign * at.position_m[v->across]), VIEW_Y(at.position_m[v->up]));
   }
-  svg_append(b, "\"/>\n");
+  intomo_text_append(b, "\"/>\n");
   for (size_t k = 0; k < t->knot_count; k++) {
     const double *p = t->knots[k].position_m;
     const char *color = k == 0 ? "#3fa34d" : k + 1 == t->knot_count ? COLOR_TEXT : COLOR_VIA;
-    svg_append(b, "<circle class=\"%s\" cx=\"%.2f\" cy=\"%.2f\" r=\"%.1f\" fill=\"%s\"/>\n",
+    intomo_text_append(b, "<circle class=\"%s\" cx=\"%.2f\" cy=\"%.2f\" r=\"%.1f\" fill=\"%s\"/>\n",
                k == 0 ? "start" : k + 1 == t->knot_count ? "target" : "via-point",
                VIEW_X(v->across_sign * p[v->across]), VIEW_Y(p[v->up]), k == 0 || k + 1 == t->knot_count ? 4.5 : 3.0,
                color);
   }
 #undef VIEW_X
 #undef VIEW_Y
-  svg_append(b, "</g>\n");
+  intomo_text_append(b, "</g>\n");
 }
 
 intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
@@ -572,7 +501,7 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
   if (!(highest > 0.0)) highest = 1.0;
   axes_fit(&axes, duration_s, 0.0, highest * Y_HEADROOM, 5.0);
 
-  svg_buffer b = {0};
+  intomo_text b = {0};
   svg_open(&b, CANVAS_HEIGHT + VIEWS_HEIGHT, title ? title : "intomo fit");
   draw_header(&b, trajectory, report, title);
   draw_legend(&b);
@@ -592,17 +521,11 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
                           "up (+y) \xE2\x86\x91"};
   draw_path_view(&b, &above, trajectory, times, count);
   draw_path_view(&b, &side, trajectory, times, count);
-  svg_append(&b, "</svg>\n");
+  intomo_text_append(&b, "</svg>\n");
   free(times);
   free(speeds);
 
-  if (b.failed) {
-    free(b.data);
-    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
-  }
-  svg->data = (unsigned char *)b.data;
-  svg->size = b.size;
-  return INTOMO_OK;
+  return intomo_text_finish(&b, "plot", svg, err);
 }
 
 /* --- the contour plot -------------------------------------------------------- */
@@ -618,10 +541,10 @@ static const char *const COLOR_VOICED = "#e8710a";
 static const char *const COLOR_ACTIVE = "#fff3e0";
 
 /* A path through (time_s[i], values[i]) where keep[i], broken where not. */
-static void draw_broken_path(svg_buffer *b, const plot_axes *a, const char *klass,
+static void draw_broken_path(intomo_text *b, const plot_axes *a, const char *klass,
                              const char *color, const double *time_s, const double *values,
                              const unsigned char *keep, size_t n) {
-  svg_append(b, "<path class=\"%s\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\" "
+  intomo_text_append(b, "<path class=\"%s\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.8\" "
                 "stroke-linejoin=\"round\" d=\"", klass, color);
   int drawing = 0;
   for (size_t i = 0; i < n; i++) {
@@ -630,11 +553,11 @@ static void draw_broken_path(svg_buffer *b, const plot_axes *a, const char *klas
       continue;
     }
     double v = fmin(fmax(values[i], a->y_min), a->y_max);
-    svg_append(b, "%s%.2f,%.2f", drawing ? " L" : (i ? " M" : "M"), axis_x(a, time_s[i]),
+    intomo_text_append(b, "%s%.2f,%.2f", drawing ? " L" : (i ? " M" : "M"), axis_x(a, time_s[i]),
                axis_y(a, v));
     drawing = 1;
   }
-  svg_append(b, "\"/>\n");
+  intomo_text_append(b, "\"/>\n");
 }
 
 intomo_status intomo_plot_contour_svg(const intomo_contour *c, const char *title,
@@ -680,24 +603,24 @@ intomo_status intomo_plot_contour_svg(const intomo_contour *c, const char *title
                      .y_label = "level (dBFS)", .x_labels = 1};
   axes_fit(&level, duration_s, LEVEL_PLOT_FLOOR_DB, fmax(level_hi + 3.0, -40.0), 4.0);
 
-  svg_buffer b = {0};
+  intomo_text b = {0};
   svg_open(&b, CONTOUR_CANVAS_HEIGHT, title ? title : "intomo contour");
-  svg_append(&b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
+  intomo_text_append(&b, "<text class=\"title\" x=\"%.2f\" y=\"26\" font-size=\"17\" "
                  "font-weight=\"600\" fill=\"%s\">", AREA_LEFT, COLOR_TEXT);
   svg_append_escaped(&b, title ? title : "intomo contour", TITLE_MAX_CODE_POINTS);
-  svg_append(&b, "</text>\n");
-  svg_append(&b, "<text class=\"subtitle\" x=\"%.2f\" y=\"48\" fill=\"%s\">active region "
+  intomo_text_append(&b, "</text>\n");
+  intomo_text_append(&b, "<text class=\"subtitle\" x=\"%.2f\" y=\"48\" fill=\"%s\">active region "
                  "%.2f .. %.2f s; F0 floor %.1f Hz</text>\n", AREA_LEFT, COLOR_MUTED,
              c->time_s[c->active_first], c->time_s[c->active_last], c->floor_hz);
   /* The active region, shaded behind both panels. */
   double x0 = axis_x(&f0, time_s[c->active_first]), x1 = axis_x(&f0, time_s[c->active_last]);
-  svg_append(&b, "<rect class=\"active\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
+  intomo_text_append(&b, "<rect class=\"active\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" "
                  "fill=\"%s\"/>\n", x0, F0_PANEL_TOP, x1 - x0, LEVEL_PANEL_BOTTOM - F0_PANEL_TOP,
              COLOR_ACTIVE);
   draw_axes(&b, &f0);
   draw_broken_path(&b, &f0, "f0", COLOR_F0, time_s, c->f0_hz, voiced, n);
   /* Voicing: one bar per run of voiced frames. */
-  svg_append(&b, "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"end\" "
+  intomo_text_append(&b, "<text x=\"%.2f\" y=\"%.2f\" font-size=\"11\" text-anchor=\"end\" "
                  "fill=\"%s\">voiced</text>\n", AREA_LEFT - 8.0, VOICING_BOTTOM - 3.0,
              COLOR_MUTED);
   for (size_t i = 0; i < n;) {
@@ -709,22 +632,16 @@ intomo_status intomo_plot_contour_svg(const intomo_contour *c, const char *title
     while (j + 1 < n && voiced[j + 1]) j++;
     double left = axis_x(&f0, fmax(time_s[i] - 0.5 * c->hop_s, 0.0));
     double right = axis_x(&f0, fmin(time_s[j] + 0.5 * c->hop_s, duration_s));
-    svg_append(&b, "<rect class=\"voicing\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" "
+    intomo_text_append(&b, "<rect class=\"voicing\" x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" "
                    "height=\"%.2f\" fill=\"%s\"/>\n", left, VOICING_TOP, right - left,
                VOICING_BOTTOM - VOICING_TOP, COLOR_VOICED);
     i = j + 1;
   }
   draw_axes(&b, &level);
   draw_broken_path(&b, &level, "loudness", COLOR_LEVEL, time_s, c->loudness_db, all, n);
-  svg_append(&b, "</svg>\n");
+  intomo_text_append(&b, "</svg>\n");
   free(voiced);
   free(all);
   free(time_s);
-  if (b.failed) {
-    free(b.data);
-    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "plot: out of memory");
-  }
-  svg->data = (unsigned char *)b.data;
-  svg->size = b.size;
-  return INTOMO_OK;
+  return intomo_text_finish(&b, "plot", svg, err);
 }

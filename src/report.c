@@ -3,6 +3,8 @@
  * records, numbers with units in their keys, non-finite numbers as null. */
 #include "intomo/report.h"
 
+#include "text.h"
+
 /* Options given as 0 are written as the defaults the modules apply, which
  * their *_options_resolve functions report. */
 
@@ -18,78 +20,14 @@ enum { JSON_MAX_DEPTH = 8 };
 /* --- a small JSON writer --------------------------------------------------- */
 
 typedef struct json_writer {
-  char *data;
-  size_t size, capacity;
-  int failed;                      /* an allocation failed */
+  intomo_text text;
   int misused;                     /* too deep, or a close without an open */
   int depth;                       /* open containers */
   int empty[JSON_MAX_DEPTH + 1];   /* no member written yet in container d */
   int on_one_line[JSON_MAX_DEPTH + 1]; /* container d is written on one line */
 } json_writer;
 
-static void json_raw(json_writer *w, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-
-static void json_raw(json_writer *w, const char *format, ...) {
-  if (w->failed) return;
-  for (;;) {
-    va_list args;
-    va_start(args, format);
-    int n = vsnprintf(w->data ? w->data + w->size : NULL, w->data ? w->capacity - w->size : 0,
-                      format, args);
-    va_end(args);
-    if (n < 0) {
-      w->failed = 1;
-      return;
-    }
-    if (w->data && w->size + (size_t)n < w->capacity) {
-      w->size += (size_t)n;
-      return;
-    }
-    size_t wanted = w->capacity * 2 + (size_t)n + 1024;
-    char *bigger = realloc(w->data, wanted);
-    if (!bigger) {
-      w->failed = 1;
-      return;
-    }
-    w->data = bigger;
-    w->capacity = wanted;
-  }
-}
-
-/* Length of the valid UTF-8 sequence at s (at most `left` bytes), or 0 when
- * the bytes there are not one (overlong, surrogate, beyond U+10FFFF,
- * truncated). */
-static size_t utf8_sequence_length(const unsigned char *s, size_t left) {
-  unsigned char c = s[0];
-  size_t n;
-  unsigned long cp;
-  if (c < 0x80) return 1;
-  if (c >= 0xC2 && c <= 0xDF) {
-    n = 2;
-    cp = c & 0x1Fu;
-  } else if (c >= 0xE0 && c <= 0xEF) {
-    n = 3;
-    cp = c & 0x0Fu;
-  } else if (c >= 0xF0 && c <= 0xF4) {
-    n = 4;
-    cp = c & 0x07u;
-  } else {
-    return 0;
-  }
-  if (left < n) return 0;
-  for (size_t i = 1; i < n; i++) {
-    if ((s[i] & 0xC0u) != 0x80u) return 0;
-    cp = (cp << 6) | (s[i] & 0x3Fu);
-  }
-  if ((n == 3 && cp < 0x800) || (n == 4 && cp < 0x10000) || cp > 0x10FFFF ||
-      (cp >= 0xD800 && cp <= 0xDFFF))
-    return 0;
-  return n;
-}
+#define json_raw(w, ...) intomo_text_append(&(w)->text, __VA_ARGS__)
 
 /* A JSON string literal of the `length` bytes at text: quote, backslash and
  * control characters escaped, valid UTF-8 passed through, invalid bytes
@@ -98,7 +36,7 @@ static void json_quoted(json_writer *w, const char *text, size_t length) {
   const unsigned char *s = (const unsigned char *)text;
   json_raw(w, "\"");
   while (length > 0) {
-    size_t n = utf8_sequence_length(s, length);
+    size_t n = intomo_utf8_sequence_length(s, length);
     if (n == 0) {
       json_raw(w, "\\ufffd");
       n = 1;
@@ -237,14 +175,14 @@ static void json_positive(json_writer *w, const char *key, double value) {
 static intomo_status json_finish(json_writer *w, const char *what, intomo_bytes *out,
                                  intomo_error *err) {
   json_raw(w, "\n");
-  if (w->failed || w->misused || w->depth != 0) {
-    free(w->data);
-    if (w->failed)
+  if (w->text.failed || w->misused || w->depth != 0) {
+    free(w->text.data);
+    if (w->text.failed)
       return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", what);
     return intomo_error_set(err, INTOMO_ERR_INTERNAL, "%s: unbalanced JSON writer", what);
   }
-  out->data = (unsigned char *)w->data;
-  out->size = w->size;
+  out->data = (unsigned char *)w->text.data;
+  out->size = w->text.size;
   return INTOMO_OK;
 }
 
