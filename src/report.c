@@ -9,7 +9,6 @@
  * their *_options_resolve functions report. */
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
