@@ -110,6 +110,7 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
       memcpy(via_positions + 3 * i, trajectory->knots[i + 1].position_m, 3 * sizeof(double));
     }
     intomo_arm arm;
+    intomo_arm_default(&arm);
     intomo_arm_pose *poses = NULL;
     double *shoulder = NULL, *elbow = NULL;
     const int rigged = !options || options->rig == INTOMO_RIG_ARM;
@@ -118,7 +119,6 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
                                 (int)options->rig);
     if (status == INTOMO_OK && rigged) {
       if (options && options->arm) arm = *options->arm;
-      else intomo_arm_default(&arm);
       poses = malloc(key_count * sizeof *poses);
       shoulder = malloc(4 * key_count * sizeof *shoulder);
       elbow = malloc(4 * key_count * sizeof *elbow);
