@@ -228,6 +228,21 @@ static size_t extend_edge(intomo_contour *c, const intomo_pitch_track *t, unsign
   return edge;
 }
 
+/* The frames of a closed voicing gap have no F0 of their own: give them the
+ * F0 interpolated (in log frequency) between the voiced frames around them. */
+static void fill_closed_gaps(double *f0_hz, const unsigned char *voiced, size_t n) {
+  size_t previous = n; /* the last voiced frame with an F0, n if none yet */
+  for (size_t i = 0; i < n; i++) {
+    if (!voiced[i] || !(f0_hz[i] > 0.0)) continue;
+    if (previous < n && i > previous + 1) {
+      const double a = log(f0_hz[previous]), b = log(f0_hz[i]);
+      for (size_t k = previous + 1; k < i; k++)
+        if (voiced[k]) f0_hz[k] = exp(a + (b - a) * (double)(k - previous) / (double)(i - previous));
+    }
+    previous = i;
+  }
+}
+
 /* Linear bridging of values[first..last] across frames where known[] is 0. */
 static void bridge_gaps(double *values, const unsigned char *known, size_t first, size_t last) {
   size_t previous = first;
@@ -313,6 +328,7 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
   }
   remove_short_runs(voiced, frame_count, 0, MAX_CLOSED_GAP_FRAMES + 1, 1);
   remove_short_runs(voiced, frame_count, 1, MIN_ISLAND_FRAMES, 0);
+  fill_closed_gaps(out->f0_hz, voiced, frame_count);
   const size_t longest = longest_run(voiced, frame_count);
   if ((double)longest * o.hop_s < MIN_VOICED_RUN_S) {
     status = intomo_error_set(err, INTOMO_ERR_NO_VOICE,
