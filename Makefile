@@ -48,6 +48,7 @@ check-valgrind: build
 # Benchmarks (not tests); results and their commands are in docs/performance.md.
 bench: build
 	$(BUILD_DIR)/bench_fit_scaling 7
+	bash bench/pipeline.sh $(BUILD_DIR) $(BUILD_DIR)/bench-out
 
 # Regenerates the sample voices (scripts/make-samples) and the gallery of their
 # clips, plots and reports (scripts/make-gallery).

@@ -178,7 +178,8 @@ intomo_status Validate(const intomo_fit_problem* p, const intomo_trajectory* t,
 // fixed; the last is fixed (rest) or has its position fixed (free end).
 template <int D>
 void SolveStage(const intomo_fit_problem* p, const intomo_trajectory* t, double max_time_s,
-                std::vector<double>* states, double* k_value, ceres::Solver::Summary* summary) {
+                double function_tolerance, std::vector<double>* states, double* k_value,
+                ceres::Solver::Summary* summary) {
   constexpr int kBlock = 3 * D;
   const size_t knot_count = t->knot_count;
   ceres::Problem problem;
@@ -226,7 +227,7 @@ void SolveStage(const intomo_fit_problem* p, const intomo_trajectory* t, double 
   ceres::Solver::Options options;
   options.max_num_iterations = p->max_iterations;
   options.max_solver_time_in_seconds = max_time_s;
-  options.function_tolerance = 1e-10;
+  options.function_tolerance = function_tolerance;
   options.gradient_tolerance = 1e-14;
   options.parameter_tolerance = 1e-10;
   options.logging_type = ceres::SILENT;
@@ -247,6 +248,14 @@ void SolveStage(const intomo_fit_problem* p, const intomo_trajectory* t, double 
 int Iterations(const ceres::Solver::Summary& summary) {
   return summary.iterations.empty() ? 0 : static_cast<int>(summary.iterations.size() - 1);
 }
+
+// Stage 1 is linear least squares: solve it to the last digit. Stage 2 only
+// polishes it, and on real voices its sideways directions are so flat that
+// Levenberg-Marquardt creeps (200 iterations gaining 13 % of the cost on a
+// 60 s voice, bench/pipeline.sh): stop it when an iteration improves the cost
+// by less than 1e-4 of itself, which changed R^2 by at most 0.001 there.
+constexpr double kLineFunctionTolerance = 1e-10;
+constexpr double kPolishFunctionTolerance = 1e-4;
 
 // Two stages, each one Ceres problem over the whole chain:
 //  1. along the straight line from start to target, where the speed is the
@@ -284,7 +293,8 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
   }
   double k_value = p->k_m_per_s;
   ceres::Solver::Summary line_summary;
-  SolveStage<1>(p, t, p->max_solve_time_s, &line, &k_value, &line_summary);
+  SolveStage<1>(p, t, p->max_solve_time_s, kLineFunctionTolerance, &line, &k_value,
+                &line_summary);
   if (line_summary.termination_type == ceres::FAILURE || !Finite(line.data(), line.size()) ||
       !std::isfinite(k_value))
     return intomo_error_set(err, INTOMO_ERR_FIT, "fit: the solver failed along the line (%s)",
@@ -313,7 +323,8 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
   const double spent_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   ceres::Solver::Summary summary;
-  SolveStage<3>(p, t, std::max(1e-3, p->max_solve_time_s - spent_s), &states, &k_value, &summary);
+  SolveStage<3>(p, t, std::max(1e-3, p->max_solve_time_s - spent_s), kPolishFunctionTolerance,
+                &states, &k_value, &summary);
   if (p->solver_log) {
     std::fprintf(stderr, "Ceres, along the line: %s\n", line_summary.BriefReport().c_str());
     std::fprintf(stderr, "Ceres, in 3-D: %s\n", summary.BriefReport().c_str());
