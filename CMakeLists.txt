@@ -27,8 +27,9 @@ target_compile_options(intomo_warnings INTERFACE -Wall -Wextra -Werror
   $<$<COMPILE_LANGUAGE:C>:-Wstrict-prototypes -Wmissing-prototypes>)
 if(INTOMO_SANITIZE)
   target_compile_options(intomo_warnings INTERFACE
-    -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  target_link_options(intomo_warnings INTERFACE -fsanitize=address,undefined)
+    -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
+    -fno-omit-frame-pointer)
+  target_link_options(intomo_warnings INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 add_library(intomo STATIC

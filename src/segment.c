@@ -11,6 +11,7 @@ static const double DEFAULT_MIN_PROMINENCE_FRACTION = 0.15;
 static const double DEFAULT_MIN_DISTANCE_S = 0.15;
 static const double DEFAULT_MIN_SEGMENT_S = 0.10;
 static const int MAX_SEGMENT_COUNT = 10000;
+static const double MAX_SPAN_S = 3600.0;
 
 void intomo_segmentation_destroy(intomo_segmentation *s) {
   if (!s) return;
@@ -151,11 +152,11 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
                             "--segments %d is outside 1 .. %d", o.segment_count, MAX_SEGMENT_COUNT);
   if (!(o.min_prominence >= 0.0 && isfinite(o.min_prominence)) ||
       !(o.min_prominence_fraction >= 0.0 && o.min_prominence_fraction <= 1.0) ||
-      !(o.min_distance_s > 0.0 && isfinite(o.min_distance_s)) ||
-      !(o.min_segment_s > 0.0 && isfinite(o.min_segment_s)))
+      !(o.min_distance_s > 0.0 && o.min_distance_s <= MAX_SPAN_S) ||
+      !(o.min_segment_s > 0.0 && o.min_segment_s <= MAX_SPAN_S))
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "segment: thresholds must be finite, prominence >= 0, fraction in "
-                            "0 .. 1, distances > 0");
+                            "0 .. 1, distances in (0, %g] s", MAX_SPAN_S);
 
   const double *x = contour->feature + contour->active_first;
   const size_t n = contour->active_last - contour->active_first + 1;
@@ -186,7 +187,8 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
     c[i].prominence = prominence(x, n, maxima[i]);
     c[i].keep = 1;
   }
-  size_t distance = (size_t)llround(o.min_distance_s / contour->hop_s);
+  /* In frames, at most the region's length plus one (which keeps one peak). */
+  size_t distance = (size_t)llround(fmin(o.min_distance_s / contour->hop_s, (double)n + 1.0));
   if (distance < 1) distance = 1;
   select_by_distance(c, count, distance, order);
 
@@ -196,7 +198,7 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
     if (c[i].keep && (o.segment_count > 0 || c[i].prominence >= threshold)) order[eligible++] = &c[i];
   }
   qsort(order, eligible, sizeof *order, by_prominence);
-  size_t min_frames = (size_t)ceil(o.min_segment_s / contour->hop_s - 1e-9);
+  size_t min_frames = (size_t)ceil(fmin(o.min_segment_s / contour->hop_s, (double)n + 1.0) - 1e-9);
   /* Take the wanted number (or all) of the most prominent, then drop the peak
    * of any segment shorter than the minimum, most squeezed first, and refill
    * from the remaining candidates when a count was asked for. */
