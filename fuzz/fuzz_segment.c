@@ -66,7 +66,7 @@ static int options_valid(const intomo_segment_options *o) {
   return r.segment_count >= 0 && r.segment_count <= 10000 && r.min_prominence >= 0.0 &&
          isfinite(r.min_prominence) && r.min_prominence_fraction >= 0.0 &&
          r.min_prominence_fraction <= 1.0 && r.min_distance_s > 0.0 &&
-         isfinite(r.min_distance_s) && r.min_segment_s > 0.0 && isfinite(r.min_segment_s);
+         r.min_distance_s <= 3600.0 && r.min_segment_s > 0.0 && r.min_segment_s <= 3600.0;
 }
 
 static void check_segmentation(const intomo_segmentation *s, const intomo_contour *c,

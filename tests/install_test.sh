@@ -25,8 +25,14 @@ includedir=$(cache CMAKE_INSTALL_INCLUDEDIR include)
 mandir=$(cache CMAKE_INSTALL_MANDIR share/man)
 cc=$(cache CMAKE_C_COMPILER cc)
 cxx=$(cache CMAKE_CXX_COMPILER c++)
+# A sanitizer build's libintomo.a needs the sanitizer runtimes at link time;
+# the package does not export the project's own flags, so add them here.
 sanitize_flags=()
-[ "$(cache INTOMO_SANITIZE OFF)" = ON ] && sanitize_flags=("-fsanitize=address,undefined")
+cmake_link=()
+if [ "$(cache INTOMO_SANITIZE OFF)" = ON ]; then
+  sanitize_flags=("-fsanitize=address,undefined,float-cast-overflow")
+  cmake_link=("-DCMAKE_EXE_LINKER_FLAGS=${sanitize_flags[0]}")
+fi
 sample=$src/samples/two-accents.wav
 
 prefix=$work/prefix
@@ -71,7 +77,7 @@ check_example() { # LABEL PROGRAM
 # An external CMake project: find_package(intomo) from the prefix.
 if cmake -S "$src/docs/example" -B "$work/example" -DCMAKE_PREFIX_PATH="$prefix" \
      -DCMAKE_C_COMPILER="$cc" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-     -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF >"$work/example.log" 2>&1 &&
+     -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF "${cmake_link[@]}" >"$work/example.log" 2>&1 &&
    cmake --build "$work/example" >>"$work/example.log" 2>&1; then ok
   grep -q "intomo_DIR:PATH=$prefix/" "$work/example/CMakeCache.txt" && ok ||
     bad "the example found intomo elsewhere: $(grep intomo_DIR "$work/example/CMakeCache.txt")"
@@ -102,7 +108,7 @@ int main() {
 }
 EOF
 if cmake -S "$work/cxx" -B "$work/cxx/build" -DCMAKE_PREFIX_PATH="$prefix" \
-     -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF \
+     -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF "${cmake_link[@]}" \
      >"$work/cxx.log" 2>&1 && cmake --build "$work/cxx/build" >>"$work/cxx.log" 2>&1; then ok
   [ "$("$work/cxx/build/version" 2>&1)" = "$version" ] && ok || bad "C++ program: wrong version"
 else
