@@ -75,7 +75,7 @@ cmp -s "$work/again.csv" "$work/again2.csv" && ok || bad "CSV not deterministic"
 cmp -s "$work/c.csv" "$work/c2.csv" && grep -q '<path class="f0"' "$work/c2.svg" && ok || bad "contour --plot output"
 
 # -v adds the stage timings; -q prints nothing.
-"$cli" fit "$wav" -o "$work/t.glb" -v > "$work/t.out" && grep -Eq "^stages: decode [0-9.]+ ms, analyse [0-9.]+ ms, segment [0-9.]+ ms, fit [0-9.]+ ms .*export [0-9.]+ ms$" "$work/t.out" && ok || bad "-v: $(cat "$work/t.out")"
+"$cli" fit "$wav" -o "$work/t.glb" -v > "$work/t.out" 2> /dev/null && grep -Eq "^stages: decode [0-9.]+ ms, analyse [0-9.]+ ms, segment [0-9.]+ ms, fit [0-9.]+ ms .*export [0-9.]+ ms$" "$work/t.out" && ok || bad "-v: $(cat "$work/t.out")"
 [ -z "$("$cli" fit "$wav" -o "$work/t.glb" -q -v)" ] && ok || bad "-q is not quiet"
 # Ceres's log stays off the terminal unless -v asks for it.
 "$cli" fit "$src/samples/three-accents.wav" -o "$work/t.glb" 2> "$work/t.err" > /dev/null
