@@ -5,8 +5,9 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO_INPUT ?= samples/three-accents.wav
 DEMO_OUT ?= out
 PREFIX ?= /usr/local
+FUZZ_SECONDS ?= 60
 
-.PHONY: all deps build demo check check-sanitize check-valgrind samples bench install clean
+.PHONY: all deps build demo check check-sanitize check-valgrind samples bench fuzz install clean
 
 all: build
 
@@ -44,6 +45,12 @@ check-valgrind: build
 	INTOMO_REAL=$(abspath $(BUILD_DIR))/intomo bash tests/cli_test.sh tests/valgrind-intomo . $(BUILD_DIR)
 	INTOMO_REAL=$(abspath $(BUILD_DIR))/intomo bash tests/bad_input_test.sh tests/valgrind-intomo \
 	  $(BUILD_DIR)/tests/make_bad_inputs . $(BUILD_DIR)
+
+# The libFuzzer harnesses (fuzz/), FUZZ_SECONDS each (default 60; the issue's
+# soak is FUZZ_SECONDS=1800), two at a time; needs clang's libFuzzer runtime.
+fuzz: deps
+	@bash scripts/install-deps --fuzz
+	bash fuzz/run.sh $(FUZZ_SECONDS) 2
 
 # Benchmarks (not tests); results and their commands are in docs/performance.md.
 bench: build
