@@ -85,19 +85,11 @@ target_link_libraries(intomo_fuzzlib
   PRIVATE Ceres::ceres TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           PkgConfig::KISSFFT PkgConfig::SNDFILE m)
 
-# Harness code that steps around library bugs already reported and not yet
-# fixed (see fuzz/README.md), so that a long run can go on past them. Off by
-# default: the default build runs straight into them.
-option(INTOMO_FUZZ_AVOID_KNOWN_BUGS "Step around known, reported library bugs" OFF)
-
 set(INTOMO_FUZZ_HARNESSES decode analyse segment fit gltf)
 foreach(name IN LISTS INTOMO_FUZZ_HARNESSES)
   add_executable(fuzz_${name} fuzz_${name}.c)
   target_link_libraries(fuzz_${name} PRIVATE intomo_fuzzlib m)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
-  if(INTOMO_FUZZ_AVOID_KNOWN_BUGS)
-    target_compile_definitions(fuzz_${name} PRIVATE INTOMO_FUZZ_AVOID_KNOWN_BUGS=1)
-  endif()
   # The C harnesses link a library with C++ inside (Ceres, tinygltf).
   set_target_properties(fuzz_${name} PROPERTIES LINKER_LANGUAGE CXX)
 endforeach()

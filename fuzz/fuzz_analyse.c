@@ -117,17 +117,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     free(audio.samples);
     return 0;
   }
-#ifdef INTOMO_FUZZ_AVOID_KNOWN_BUGS
-  /* Known bug, reported and awaiting a fix: voiced frames with F0 0 (short
-   * gaps closed after the F0 range check) can make the pitch floor 0 Hz and
-   * every feature value infinite (fuzz/README.md). Only builds with
-   * -DINTOMO_FUZZ_AVOID_KNOWN_BUGS=ON step around it, to fuzz on past it. */
-  if (contour.feature_kind == INTOMO_FEATURE_PITCH && !(contour.floor_hz > 0.0)) {
-    intomo_contour_destroy(&contour);
-    free(audio.samples);
-    return 0;
-  }
-#endif
   check_contour(&contour);
   FUZZ_CHECK(contour.feature_kind == options.feature);
 

@@ -47,17 +47,8 @@ static const double FRACTIONS[16] = {0.0, 0.01, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5,
                                      0.75, 0.99, 1.0, 1e-300, 1.5, -0.1, NAN, INFINITY};
 static const double DISTANCES_S[16] = {0.0,  0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.15,
                                        0.3,  1.0,   10.0,  1e300, 1e-300, -0.1, NAN, INFINITY};
-#ifndef INTOMO_FUZZ_AVOID_KNOWN_BUGS
-#define HUGE_SEGMENT_S 1e300
-#else
-/* Known bug, reported and awaiting a fix: a huge finite min_segment_s
- * overflows the (size_t) cast of min_segment_s / hop in segment.c
- * (fuzz/README.md). Only builds with -DINTOMO_FUZZ_AVOID_KNOWN_BUGS=ON step
- * around it, to fuzz on past it. */
-#define HUGE_SEGMENT_S 1e3
-#endif
 static const double SEGMENTS_S[16] = {0.0,  0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2,
-                                      0.5,  1.0,   10.0,  HUGE_SEGMENT_S, 1e-300, -0.1, NAN,
+                                      0.5,  1.0,   10.0,  1e300, 1e-300, -0.1, NAN,
                                       INFINITY};
 
 static int options_valid(const intomo_segment_options *o) {

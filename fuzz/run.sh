@@ -15,8 +15,7 @@
 # reproducer still fails.
 #
 # Environment: FUZZ_HARNESSES="decode fit" runs a subset; FUZZ_BUILD_DIR;
-# FUZZ_NO_BUILD=1 runs the harnesses as built; FUZZ_CMAKE_ARGS (e.g. -DINTOMO_FUZZ_AVOID_KNOWN_BUGS=ON with its own
-# FUZZ_BUILD_DIR, to fuzz on past bugs already reported); FUZZ_RSS_LIMIT_MB
+# FUZZ_NO_BUILD=1 runs the harnesses as built; FUZZ_CMAKE_ARGS (extra CMake arguments); FUZZ_RSS_LIMIT_MB
 # (2048), FUZZ_TIMEOUT_S (10, per input).
 set -uo pipefail
 
