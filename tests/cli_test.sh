@@ -149,6 +149,27 @@ node -e 'const j = JSON.parse(require("fs").readFileSync(process.argv[1]));
 [ "$(grep -c 'class="via"' "$work/d1.svg")" = 1 ] && [ "$(grep -c 'class="peak"' "$work/d1.svg")" = 2 ] && ok ||
   bad "plot markers: $(grep -c 'class="via"' "$work/d1.svg") via, $(grep -c 'class="peak"' "$work/d1.svg") peaks"
 
+# A poor fit says why: a glide up ends at its peak pitch, which a hand coming
+# to rest cannot follow (--free-end can); a glide down starts at its peak,
+# and the hand starts at rest (a start velocity along the reach can follow).
+if command -v sox > /dev/null; then
+  sox -n "$work/rise.wav" synth 1.0 sine 150-300 vol 0.5 && sox -n "$work/fall.wav" synth 1.0 sine 300-150 vol 0.5
+  "$cli" fit "$work/rise.wav" -o "$work/h.glb" > "$work/h.out" &&
+    grep -q "^note: the voice ends at 100% of its peak pitch but the hand comes to rest; .*--free-end$" "$work/h.out" &&
+    ! grep -q "starts at" "$work/h.out" && ok || bad "rising glide, no end note: $(cat "$work/h.out")"
+  "$cli" fit "$work/rise.wav" -o "$work/h.glb" --free-end > "$work/h.out" && ! grep -q "^note:" "$work/h.out" &&
+    ok || bad "rising glide with --free-end still noted: $(cat "$work/h.out")"
+  "$cli" fit "$work/fall.wav" -o "$work/h.glb" > "$work/h.out" &&
+    grep -q "^note: the voice starts at 100% of its peak pitch but the hand starts at rest; .*--start-velocity$" "$work/h.out" &&
+    ! grep -q "ends at" "$work/h.out" && ok || bad "falling glide, no start note: $(cat "$work/h.out")"
+  "$cli" fit "$work/fall.wav" -o "$work/h.glb" --free-end --start-velocity 0,0.114,0.569 > "$work/h.out" &&
+    ! grep -q "^note:" "$work/h.out" && ok || bad "falling glide with a start velocity still noted: $(cat "$work/h.out")"
+else
+  bad "sox is not installed (make deps installs it): the poor-fit notes are not tested"
+fi
+"$cli" fit "$src/samples/three-accents.wav" -o "$work/h.glb" > "$work/h.out" && ! grep -q "^note:" "$work/h.out" &&
+  ok || bad "a good fit got a note: $(cat "$work/h.out")"
+
 # Bad input: non-zero exit, one line naming the input and the reason, no output.
 expect_error() { # description pattern-in-message input-name-in-message -- args...
   local what=$1 pattern=$2 named=$3

@@ -500,8 +500,47 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
   return rc;
 }
 
-static void print_summary(const cli_options *o, const intomo_fit_report *r, const double *via,
-                          size_t via_count) {
+/* A fit whose R^2 is below this gets a note saying where the speed cannot
+ * follow the voice. */
+static const double LOW_FIT_R_SQUARED = 0.5;
+/* An end of the voice at or above this fraction of its peak target speed
+ * counts as "high" there. */
+static const double HIGH_END_FRACTION = 0.5;
+
+/* When the hand's speed follows the voice poorly, says the likeliest reason:
+ * a reach at rest cannot match a voice that is high where the hand must be
+ * still (the start at rest, or the end with the default rest end). */
+static void print_fit_hint(const cli_options *o, const intomo_contour *contour,
+                           const intomo_fit_report *r) {
+  if (!(r->r_squared < LOW_FIT_R_SQUARED) || contour->frame_count == 0) return;
+  double peak_m_per_s = 0.0;
+  for (size_t j = contour->active_first; j <= contour->active_last; j++)
+    if (r->k_m_per_s * contour->feature[j] > peak_m_per_s)
+      peak_m_per_s = r->k_m_per_s * contour->feature[j];
+  const double start_fraction =
+      peak_m_per_s > 0.0 ? intomo_fit_target_speed(contour, r, 0.0) / peak_m_per_s : 0.0;
+  const double end_fraction =
+      peak_m_per_s > 0.0 ? intomo_fit_target_speed(contour, r, r->duration_s) / peak_m_per_s : 0.0;
+  const double *v0 = o->endpoints.start_velocity_m_per_s;
+  const int starts_at_rest = v0[0] == 0.0 && v0[1] == 0.0 && v0[2] == 0.0;
+  const int ends_at_rest = o->fit.end_condition == INTOMO_END_REST;
+  const char *what = contour->feature_kind == INTOMO_FEATURE_LOUDNESS ? "level" : "pitch";
+  const int high_start = starts_at_rest && start_fraction >= HIGH_END_FRACTION;
+  const int high_end = ends_at_rest && end_fraction >= HIGH_END_FRACTION;
+  if (high_start)
+    printf("note: the voice starts at %.0f%% of its peak %s but the hand starts at rest; "
+           "voice a rise from low, or give --start-velocity\n",
+           100.0 * start_fraction, what);
+  if (high_end)
+    printf("note: the voice ends at %.0f%% of its peak %s but the hand comes to rest; "
+           "voice a fall at the end, or add --free-end\n",
+           100.0 * end_fraction, what);
+  if (!high_start && !high_end)
+    printf("note: the hand's speed follows the voice loosely; --plot shows where\n");
+}
+
+static void print_summary(const cli_options *o, const intomo_contour *contour,
+                          const intomo_fit_report *r, const double *via, size_t via_count) {
   printf("%s: %zu segment%s, %.2f s motion, R^2 %.3f, peak speed %.3f m/s\n", input_name(o),
          r->segment_count, r->segment_count == 1 ? "" : "s", r->duration_s, r->r_squared,
          r->peak_speed_m_per_s);
@@ -511,6 +550,7 @@ static void print_summary(const cli_options *o, const intomo_fit_report *r, cons
     printf(" s of motion time\n");
   }
   if (!r->converged) printf("note: the solver stopped early (%s)\n", r->termination);
+  print_fit_hint(o, contour, r);
   printf("wrote %s", o->output);
   const char *extra[3] = {o->csv, o->report, o->plot};
   for (int i = 0; i < 3; i++)
@@ -559,7 +599,7 @@ static int run_fit(const cli_options *o) {
     rc = write_fit_outputs(o, &contour, o->via_given ? NULL : &seg, via, via_count, &trajectory,
                            &report, &info);
   const double export_s = now_s() - started;
-  if (rc == 0 && !o->quiet) print_summary(o, &report, via, via_count);
+  if (rc == 0 && !o->quiet) print_summary(o, &contour, &report, via, via_count);
   if (rc == 0 && o->verbose && !o->quiet)
     printf("stages: decode %.1f ms, analyse %.1f ms, segment %.1f ms, fit %.1f ms (Ceres %.1f ms, "
            "%d iterations), export %.1f ms\n",
