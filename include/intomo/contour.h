@@ -22,7 +22,7 @@ typedef struct intomo_contour_options {
   double f0_min_hz;         /* lowest F0 searched; default 60 */
   double f0_max_hz;         /* highest F0 searched; default 800 */
   double yin_threshold;     /* aperiodicity at which a frame is as likely
-                               voiced as not (before path costs); default 0.15 */
+                               voiced as not (before path costs); default 0.30 */
   double floor_percentile;  /* percentile of voiced F0 taken as P = 0; default 2 */
   intomo_feature feature;   /* default INTOMO_FEATURE_PITCH */
   double max_gap_s;         /* unvoiced gaps up to this long are bridged; a
