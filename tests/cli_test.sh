@@ -205,6 +205,10 @@ expect_error "missing output dir" "cannot write" "$work/nodir/out.glb" -- fit "$
 cp "$wav" "$work/in.wav"
 expect_error "output is the input" "overwrite the input" "$work/in.wav" -- fit "$work/in.wav" -o "$work/out.glb" --csv "$work/in.wav"
 cmp -s "$wav" "$work/in.wav" && ok || bad "the input was changed"
+expect_error "one file for two outputs" "named by both -o and --csv" "$work/out.glb" -- fit "$wav" -o "$work/out.glb" --csv "$work/out.glb"
+expect_error "one file, two spellings" "named by both --report and --plot" "$work/./out.json" -- fit "$wav" -o "$work/out.glb" --report "$work/out.json" --plot "$work/./out.json"
+expect_error "the .gltf's .bin as the CSV" "named by both -o .the .bin beside the .gltf. and --csv" "$work/out.bin" -- fit "$wav" -o "$work/out.gltf" --csv "$work/out.bin"
+expect_error "contour CSV and plot one file" "named by both -o and --plot" "$work/out.csv" -- contour "$wav" -o "$work/out.csv" --plot "$work/out.csv"
 expect_error "--segments 0" "whole number" "--segments" -- fit "$wav" -o "$work/out.glb" --segments 0
 expect_error "--segments 5 on 3 accents" "only 3 peaks" "$src/samples/three-accents.wav" -- fit "$src/samples/three-accents.wav" -o "$work/out.glb" --segments 5
 expect_error "--via outside" "via-point" "$wav" -- fit "$wav" -o "$work/out.glb" --via 0.5,99

@@ -334,11 +334,41 @@ static int same_file(const char *a, const char *b) {
          sa.st_ino == sb.st_ino;
 }
 
+/* Refuses, before any work, an output that would overwrite the input or that
+ * two options name (a .gltf clip also writes the .bin beside it). */
+/* Two output paths name one file: equal strings, one existing file, or (for
+ * files not there yet) the same name in the same directory. */
+static int same_path(const char *a, const char *b) {
+  if (strcmp(a, b) == 0 || same_file(a, b)) return 1;
+  const char *a_name = strrchr(a, '/'), *b_name = strrchr(b, '/');
+  a_name = a_name ? a_name + 1 : a;
+  b_name = b_name ? b_name + 1 : b;
+  if (strcmp(a_name, b_name) != 0) return 0;
+  char a_dir[4096], b_dir[4096];
+  snprintf(a_dir, sizeof a_dir, "%.*s", a_name == a ? 1 : (int)(a_name - a), a_name == a ? "." : a);
+  snprintf(b_dir, sizeof b_dir, "%.*s", b_name == b ? 1 : (int)(b_name - b), b_name == b ? "." : b);
+  return same_file(a_dir, b_dir);
+}
+
 static int check_outputs(const cli_options *o) {
-  const char *outputs[4] = {o->output, o->csv, o->report, o->plot};
-  for (int i = 0; i < 4; i++) {
+  char bin_path[4096] = "";
+  const size_t output_length = o->output ? strlen(o->output) : 0;
+  if (output_length > 5 && output_length < sizeof bin_path &&
+      strcmp(o->output + output_length - 5, ".gltf") == 0)
+    snprintf(bin_path, sizeof bin_path, "%.*s.bin", (int)(output_length - 5), o->output);
+  const char *outputs[5] = {o->output, bin_path[0] ? bin_path : NULL, o->csv, o->report, o->plot};
+  const char *names[5] = {"-o", "-o (the .bin beside the .gltf)", "--csv", "--report", "--plot"};
+  for (int i = 0; i < 5; i++) {
     if (outputs[i] && same_file(o->input, outputs[i]))
       return fail("%s: the output would overwrite the input %s", outputs[i], o->input);
+    for (int j = 0; j < i; j++)
+      if (outputs[j] && outputs[i] &&
+          same_path(outputs[i], outputs[j]))
+      {
+        char both[96];
+        snprintf(both, sizeof both, "%s and %s", names[j], names[i]);
+        return fail("%s: named by both %s; give each output its own file", outputs[i], both);
+      }
   }
   return 0;
 }
