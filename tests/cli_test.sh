@@ -50,6 +50,9 @@ dur=$(tail -n 1 "$work/x.csv" | cut -d, -f1)
 expect=$(awk -v d="$dur" 'BEGIN { n = int(d * 30 + 1e-9) + 1; if (d - (n - 1) / 30 >= 1e-4) n++; print n }')
 [ "$rows" = "$expect" ] && ok || bad "--fps 30: $rows rows for $dur s, expected $expect"
 
+# --name=value is --name value.
+"$cli" fit "$wav" --output="$work/eq.gltf" --csv="$work/eq.csv" --start=0,1,0 --target=0.3,1.1,0.4 \
+  --fps=30 --rig=none -q && cmp -s "$work/eq.csv" "$work/x.csv" && ok || bad "--name=value differs from --name value"
 # Free end: the hand still ends at the target.
 "$cli" fit "$wav" -o "$work/f.glb" --csv "$work/f.csv" --free-end -q && ok || bad "--free-end"
 check_ends "$work/f.csv" -0.2 0.76 0.25 -0.2 0.82 0.55 && ok || bad "--free-end ends"
@@ -220,6 +223,8 @@ expect_error "target beyond the arm" "beyond the arm's reach" "$wav" -- fit "$wa
 expect_error "bad arm" "upper arm" "--upper-arm" -- fit "$wav" -o "$work/out.glb" --upper-arm 5
 expect_error "bad rig" "arm or none" "--rig" -- fit "$wav" -o "$work/out.glb" --rig legs
 expect_error "--max-duration" "longer than the 1 s limit" "$wav" -- fit "$wav" -o "$work/out.glb" --max-duration 1
+expect_error "a flag given a value" "not an option that takes a value" "--free-end=1" -- fit "$wav" -o "$work/out.glb" --free-end=1
+expect_error "--fps=0" "between 1 and 1000" "--fps" -- fit "$wav" -o "$work/out.glb" --fps=0
 expect_error "unknown option" "unknown option" "--bogus" -- fit "$wav" -o "$work/out.glb" --bogus
 expect_error "unknown command" "unknown command" "frobnicate" -- frobnicate "$wav"
 

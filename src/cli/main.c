@@ -78,6 +78,9 @@ static const char USAGE[] =
     "(f0_hz 0 where unvoiced) to CONTOUR.csv or standard output; --plot draws\n"
     "F0, voicing and level.\n"
     "\n"
+    "An option's value follows it as the next argument or after =: --fps 30\n"
+    "or --fps=30.\n"
+    "\n"
     "Coordinates: metres, +Y up, right-handed, the character faces +Z; the\n"
     "default start and target are a seated adult's right hand on a table\n"
     "reaching for a cup 30 cm ahead. Exit status 0 on success; otherwise 1 and\n"
@@ -188,6 +191,17 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     const char *value = i + 1 < argc ? argv[i + 1] : NULL;
     int takes_value = 1;
     double number = 0.0;
+    /* --name=value is --name value. */
+    char name[64];
+    const char *equals = strncmp(arg, "--", 2) == 0 ? strchr(arg, '=') : NULL;
+    if (equals) {
+      const size_t name_length = (size_t)(equals - arg);
+      if (name_length < sizeof name) snprintf(name, sizeof name, "%.*s", (int)name_length, arg);
+      if (name_length >= sizeof name || !is_value_option(name))
+        return fail("%s: not an option that takes a value (see intomo --help)%s", arg, "");
+      arg = name;
+      value = equals + 1;
+    }
     if (arg[0] != '-' || strcmp(arg, "-") == 0) {
       if (o->input) return fail("%s: unexpected argument (the input is %s)", arg, o->input);
       o->input = arg;
@@ -314,7 +328,7 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     } else {
       return fail("%s: unknown option (see intomo --help)%s", arg, "");
     }
-    if (takes_value) i++;
+    if (takes_value && !equals) i++;
   }
   intomo_error arm_error;
   if (o->rig == INTOMO_RIG_ARM && intomo_arm_check(&o->arm, &arm_error) != INTOMO_OK)
