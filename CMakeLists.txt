@@ -68,10 +68,10 @@ set_target_properties(synth_voice PROPERTIES OUTPUT_NAME synth-voice
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 # Benchmarks (not tests): `make bench`.
-add_executable(bench_fit_scaling bench/fit_scaling.c)
+add_executable(bench_fit_scaling bench/fit_scaling.c bench/bench_clock.c)
 target_include_directories(bench_fit_scaling PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests)
 target_link_libraries(bench_fit_scaling PRIVATE intomo intomo_warnings m)
-add_executable(bench_stage_timing bench/stage_timing.c)
+add_executable(bench_stage_timing bench/stage_timing.c bench/bench_clock.c)
 target_link_libraries(bench_stage_timing PRIVATE intomo intomo_warnings m)
 
 include(CTest)

@@ -8,24 +8,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
+#include "bench_clock.h"
 #include "chain.h"
 #include "intomo/fit.h"
 #include "intomo/segment.h"
 
 static const double HOP_S = 0.01;
-
-static int compare_doubles(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double now_s(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 int main(int argc, char **argv) {
   int runs = argc > 1 ? atoi(argv[1]) : 7;
@@ -69,21 +58,20 @@ int main(int argc, char **argv) {
     for (int r = 0; r < runs; r++) {
       intomo_trajectory t;
       intomo_fit_report report;
-      double started = now_s();
+      double started = bench_now_s();
       if (intomo_fit(&c, &e, via, s.valley_count, NULL, &t, &report, &err) != INTOMO_OK) {
         fprintf(stderr, "bench_fit_scaling: %zu segments: %s\n", m, err.message);
         return 1;
       }
-      whole[r] = now_s() - started;
+      whole[r] = bench_now_s() - started;
       solve[r] = report.solve_time_s;
       iterations = report.iterations;
       r_squared = report.r_squared;
       intomo_fit_report_destroy(&report);
       intomo_trajectory_destroy(&t);
     }
-    qsort(solve, (size_t)runs, sizeof(double), compare_doubles);
-    qsort(whole, (size_t)runs, sizeof(double), compare_doubles);
-    double solve_ms = 1e3 * solve[runs / 2], whole_ms = 1e3 * whole[runs / 2];
+    const double solve_ms = 1e3 * bench_median(solve, runs);
+    const double whole_ms = 1e3 * bench_median(whole, runs);
     printf("| %zu | %.2f | %zu | %d | %.2f | %.2f | %.3f | %.4f |\n", s.valley_count + 1, T, n,
            iterations, solve_ms, whole_ms, solve_ms / (double)(s.valley_count + 1), r_squared);
     free(solve);

@@ -20,27 +20,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
+#include "bench_clock.h"
 #include "intomo/intomo.h"
 
 enum { DECODE, ANALYSE, SEGMENT, FIT, SOLVE, EXPORT, TOTAL, STAGES };
-
-static int compare_doubles(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double now_s(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double median(double *v, int n) {
-  qsort(v, (size_t)n, sizeof(double), compare_doubles);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 typedef struct run_result {
   double seconds[STAGES];
@@ -63,11 +47,11 @@ static int run_once(const char *path, run_result *r) {
   intomo_trajectory trajectory;
   intomo_fit_report report;
   intomo_bytes glb = {0}, bin = {0}, csv = {0};
-  double t0 = now_s(), t1;
+  double t0 = bench_now_s(), t1;
 
   if (intomo_audio_decode_file_with(path, NULL, &audio, &err) != INTOMO_OK)
     return fail("decode", &err);
-  t1 = now_s();
+  t1 = bench_now_s();
   r->seconds[DECODE] = t1 - t0;
   r->audio_s = (double)audio.frame_count / audio.sample_rate_hz;
   r->sample_rate_hz = audio.sample_rate_hz;
@@ -76,7 +60,7 @@ static int run_once(const char *path, run_result *r) {
   intomo_status status = intomo_contour_analyse(&audio, NULL, path, &contour, &err);
   intomo_audio_destroy(&audio);
   if (status != INTOMO_OK) return fail("analyse", &err);
-  t1 = now_s();
+  t1 = bench_now_s();
   r->seconds[ANALYSE] = t1 - t0;
 
   t0 = t1;
@@ -90,7 +74,7 @@ static int run_once(const char *path, run_result *r) {
     return 1;
   }
   intomo_segment_via_times(&seg, &contour, intomo_fit_time_scale(&contour, NULL), via);
-  t1 = now_s();
+  t1 = bench_now_s();
   r->seconds[SEGMENT] = t1 - t0;
 
   t0 = t1;
@@ -102,7 +86,7 @@ static int run_once(const char *path, run_result *r) {
     intomo_contour_destroy(&contour);
     return fail("fit", &err);
   }
-  t1 = now_s();
+  t1 = bench_now_s();
   r->seconds[FIT] = t1 - t0;
   r->seconds[SOLVE] = report.solve_time_s;
 
@@ -116,7 +100,7 @@ static int run_once(const char *path, run_result *r) {
     rc = fail("export glTF", &err);
   else if (intomo_export_csv_memory(&trajectory, &contour, &report, 0.0, &csv, &err) != INTOMO_OK)
     rc = fail("export CSV", &err);
-  t1 = now_s();
+  t1 = bench_now_s();
   r->seconds[EXPORT] = t1 - t0;
   r->seconds[TOTAL] = r->seconds[DECODE] + r->seconds[ANALYSE] + r->seconds[SEGMENT] +
                       r->seconds[FIT] + r->seconds[EXPORT];
@@ -178,7 +162,7 @@ int main(int argc, char **argv) {
   }
   double ms[STAGES];
   for (int s = 0; s < STAGES; s++) {
-    ms[s] = 1e3 * median(samples[s], runs);
+    ms[s] = 1e3 * bench_median(samples[s], runs);
     free(samples[s]);
   }
   const char *name = strrchr(path, '/') ? strrchr(path, '/') + 1 : path;
