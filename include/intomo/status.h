@@ -35,7 +35,9 @@ const char *intomo_status_str(intomo_status status);
 
 /* Writes a printf-style message into err (if err is not NULL) and returns
  * status, so that a failing path can `return intomo_error_set(...)`.
- * Newlines in the formatted text are replaced by spaces. */
+ * Newlines in the formatted text are replaced by spaces. A message longer
+ * than the buffer (a very long path) keeps its beginning and its end, where
+ * the reason is, with "..." for what was cut from the middle. */
 intomo_status intomo_error_set(intomo_error *err, intomo_status status,
                                const char *format, ...)
 #if defined(__GNUC__)
