@@ -348,8 +348,6 @@ static int same_file(const char *a, const char *b) {
          sa.st_ino == sb.st_ino;
 }
 
-/* Refuses, before any work, an output that would overwrite the input or that
- * two options name (a .gltf clip also writes the .bin beside it). */
 /* Two output paths name one file: equal strings, one existing file, or (for
  * files not there yet) the same name in the same directory. */
 static int same_path(const char *a, const char *b) {
@@ -359,11 +357,14 @@ static int same_path(const char *a, const char *b) {
   b_name = b_name ? b_name + 1 : b;
   if (strcmp(a_name, b_name) != 0) return 0;
   char a_dir[4096], b_dir[4096];
+  /* Each directory with its trailing slash ("/" for the root), or "." */
   snprintf(a_dir, sizeof a_dir, "%.*s", a_name == a ? 1 : (int)(a_name - a), a_name == a ? "." : a);
   snprintf(b_dir, sizeof b_dir, "%.*s", b_name == b ? 1 : (int)(b_name - b), b_name == b ? "." : b);
   return same_file(a_dir, b_dir);
 }
 
+/* Refuses, before any work, an output that would overwrite the input or that
+ * two options name (a .gltf clip also writes the .bin beside it). */
 static int check_outputs(const cli_options *o) {
   char bin_path[4096] = "";
   const size_t output_length = o->output ? strlen(o->output) : 0;
@@ -375,14 +376,13 @@ static int check_outputs(const cli_options *o) {
   for (int i = 0; i < 5; i++) {
     if (outputs[i] && same_file(o->input, outputs[i]))
       return fail("%s: the output would overwrite the input %s", outputs[i], o->input);
-    for (int j = 0; j < i; j++)
-      if (outputs[j] && outputs[i] &&
-          same_path(outputs[i], outputs[j]))
-      {
+    for (int j = 0; j < i; j++) {
+      if (outputs[j] && outputs[i] && same_path(outputs[i], outputs[j])) {
         char both[96];
         snprintf(both, sizeof both, "%s and %s", names[j], names[i]);
         return fail("%s: named by both %s; give each output its own file", outputs[i], both);
       }
+    }
   }
   return 0;
 }
