@@ -54,6 +54,7 @@ fuzz: deps
 
 # Benchmarks (not tests); results and their commands are in docs/performance.md.
 bench: build
+	@bash scripts/install-deps --bench
 	$(BUILD_DIR)/bench_fit_scaling 7
 	bash bench/pipeline.sh $(BUILD_DIR) $(BUILD_DIR)/bench-out
 
