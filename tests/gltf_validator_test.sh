@@ -18,6 +18,8 @@ cli=$1
 source_dir=$2
 build_dir=$3
 validate="$source_dir/tests/node/validate.mjs"
+# shellcheck source=tests/fit_clip.sh
+. "$source_dir/tests/fit_clip.sh" || exit 1
 
 if [ ! -x "$cli" ]; then
   echo "gltf_validator: $cli: no such executable" >&2
@@ -51,27 +53,13 @@ to_validate=()
 
 # Writes one clip; on success queues it for the validator.
 write_clip() {
-  local sample=$1 clip=$2 log="$2.log" status
+  local sample=$1 clip=$2
   shift 2
-  "$cli" fit "$sample" -o "$clip" "$@" >"$log" 2>&1
-  status=$?
-  if [ "$status" -ne 0 ]; then
-    echo "FAIL $clip: intomo fit exited with status $status:"
-    sed 's/^/  /' "$log"
+  if fit_clip "$cli" "$sample" "$clip" "$@"; then
+    to_validate+=("$clip")
+  else
     failed=$((failed + 1))
-    return
   fi
-  if [ ! -s "$clip" ]; then
-    echo "FAIL $clip: intomo fit exited 0 but wrote no file"
-    failed=$((failed + 1))
-    return
-  fi
-  if [ "${clip%.gltf}" != "$clip" ] && [ ! -s "${clip%.gltf}.bin" ]; then
-    echo "FAIL $clip: no ${clip%.gltf}.bin beside it"
-    failed=$((failed + 1))
-    return
-  fi
-  to_validate+=("$clip")
 }
 
 for sample in "${samples[@]}"; do

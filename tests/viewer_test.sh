@@ -25,6 +25,8 @@ source_dir=$2
 build_dir=$3
 shift 3
 viewer="$source_dir/tests/node/viewer_test.mjs"
+# shellcheck source=tests/fit_clip.sh
+. "$source_dir/tests/fit_clip.sh" || exit 1
 
 if [ ! -x "$cli" ]; then
   echo "viewer: $cli: no such executable" >&2
@@ -59,26 +61,15 @@ pairs=()
 
 # Writes one clip and its CSV; on success queues the pair for the viewer.
 write_clip() {
-  local sample=$1 clip=$2 csv=$3 log="$2.log" status
-  "$cli" fit "$sample" -o "$clip" --csv "$csv" >"$log" 2>&1
-  status=$?
-  if [ "$status" -ne 0 ]; then
-    echo "FAIL $clip: intomo fit exited with status $status:"
-    sed 's/^/  /' "$log"
+  local sample=$1 clip=$2 csv=$3
+  if ! fit_clip "$cli" "$sample" "$clip" --csv "$csv"; then
     failed=$((failed + 1))
-    return
-  fi
-  if [ ! -s "$clip" ] || [ ! -s "$csv" ]; then
-    echo "FAIL $clip: intomo fit exited 0 but did not write $clip and $csv"
+  elif [ ! -s "$csv" ]; then
+    echo "FAIL $clip: intomo fit exited 0 but did not write $csv"
     failed=$((failed + 1))
-    return
+  else
+    pairs+=("$clip:$csv")
   fi
-  if [ "${clip%.gltf}" != "$clip" ] && [ ! -s "${clip%.gltf}.bin" ]; then
-    echo "FAIL $clip: no ${clip%.gltf}.bin beside it"
-    failed=$((failed + 1))
-    return
-  fi
-  pairs+=("$clip:$csv")
 }
 
 for sample in "${samples[@]}"; do
