@@ -3,7 +3,7 @@
  * The input is the whole file: any container libsndfile reads (WAV, AIFF,
  * FLAC, Ogg, AU, ...) or none. On success the decoded audio must keep the
  * contract of decode.h (samples present and finite, rate 8 kHz .. 192 kHz,
- * at least one channel, a format name); on failure *out must be zeroed and
+ * at least one channel, the average or one of them, a format name); on failure *out must be zeroed and
  * the message one NUL-terminated line. A broken contract traps (a crash the
  * fuzzer keeps), otherwise nothing here stops the process. */
 #include <math.h>
@@ -59,6 +59,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   FUZZ_CHECK(audio.samples != NULL && audio.frame_count > 0);
   FUZZ_CHECK(audio.sample_rate_hz >= 8000.0 && audio.sample_rate_hz <= 192000.0);
   FUZZ_CHECK(audio.channel_count_in_file >= 1);
+  FUZZ_CHECK(audio.single_channel >= -1 && audio.single_channel < audio.channel_count_in_file);
   FUZZ_CHECK(memchr(audio.format_name, '\0', sizeof audio.format_name) != NULL);
   FUZZ_CHECK((double)audio.frame_count <= 600.0 * audio.sample_rate_hz);
   /* Every sample is read (ASan checks the extent) and must be finite. */

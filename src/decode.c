@@ -65,20 +65,62 @@ static const char *display_name(const char *name) {
   return name && *name ? name : "(audio)";
 }
 
-/* Reads every frame of an open SNDFILE, averaging channels. */
+/* The channels' average counts as cancelled (a phase-inverted channel) when
+ * its energy is below this fraction of what the loudest channel would give
+ * averaged with silent or uncorrelated others (its energy over the channel
+ * count): -20 dB. */
+static const double CANCELLED_MIX_RATIO = 0.01;
+
+/* Reads the frame_count frames of channel (of channels) again from the start
+ * of file into a new array. NULL when the file cannot seek back, reads fewer
+ * frames or a non-finite sample the second time, or memory runs out. */
+static float *read_one_channel(SNDFILE *file, int channels, int channel, size_t frame_count) {
+  if (sf_seek(file, 0, SEEK_SET) != 0) return NULL;
+  float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
+  float *samples = malloc(sizeof(float) * frame_count);
+  size_t count = 0;
+  while (block && samples && count < frame_count) {
+    sf_count_t want = frame_count - count < DECODE_BLOCK_FRAMES ? (sf_count_t)(frame_count - count)
+                                                                : DECODE_BLOCK_FRAMES;
+    sf_count_t got = sf_readf_float(file, block, want);
+    if (got <= 0) break;
+    for (sf_count_t f = 0; f < got; f++) {
+      const float v = block[(size_t)f * (size_t)channels + (size_t)channel];
+      if (!isfinite(v)) {
+        free(block);
+        free(samples);
+        return NULL;
+      }
+      samples[count + (size_t)f] = v;
+    }
+    count += (size_t)got;
+  }
+  free(block);
+  if (count != frame_count) {
+    free(samples);
+    return NULL;
+  }
+  return samples;
+}
+
+/* Reads every frame of an open SNDFILE, averaging channels; when the
+ * average cancels, the loudest channel alone (out->single_channel). */
 static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
                                      const char *name, double max_duration_s,
                                      intomo_audio *out, intomo_error *err) {
   const int channels = info->channels;
   const double max_frames = max_duration_s * info->samplerate;
   float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
+  double *channel_energy = calloc((size_t)channels, sizeof(double));
+  double mix_energy = 0.0;
   size_t capacity = info->frames > 0 && (uint64_t)info->frames < SIZE_MAX / sizeof(float)
                         ? (size_t)info->frames
                         : DECODE_BLOCK_FRAMES;
   float *samples = malloc(sizeof(float) * capacity);
-  if (!block || !samples) {
+  if (!block || !samples || !channel_energy) {
     free(block);
     free(samples);
+    free(channel_energy);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory decoding audio",
                             display_name(name));
   }
@@ -89,6 +131,7 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
     if ((double)(count + (size_t)got) > max_frames) {
       free(block);
       free(samples);
+      free(channel_energy);
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                               "%s: the audio is longer than the %g s limit (raise it with "
                               "--max-duration)",
@@ -101,6 +144,7 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
       if (!bigger) {
         free(block);
         free(samples);
+        free(channel_energy);
         return intomo_error_set(err, INTOMO_ERR_NO_MEMORY,
                                 "%s: out of memory decoding audio", display_name(name));
       }
@@ -114,17 +158,26 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
         if (!isfinite(v)) {
           free(block);
           free(samples);
+          free(channel_energy);
           return intomo_error_set(err, INTOMO_ERR_FORMAT,
                                   "%s: the audio contains NaN or infinite samples (frame %lld)",
                                   display_name(name), (long long)(count + (size_t)f));
         }
         sum += v;
+        channel_energy[c] += (double)v * v;
       }
       samples[count + (size_t)f] = (float)(sum / channels);
+      mix_energy += (sum / channels) * (sum / channels);
     }
     count += (size_t)got;
   }
   free(block);
+  int loudest = 0;
+  for (int c = 1; c < channels; c++)
+    if (channel_energy[c] > channel_energy[loudest]) loudest = c;
+  const int cancelled = channels > 1 && channel_energy[loudest] > 0.0 &&
+                        mix_energy < CANCELLED_MIX_RATIO * channel_energy[loudest] / channels;
+  free(channel_energy);
   if (sf_error(file) != SF_ERR_NO_ERROR) {
     free(samples);
     return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: decoding failed: %s",
@@ -134,6 +187,15 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
     free(samples);
     return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: the audio has no samples",
                             display_name(name));
+  }
+  out->single_channel = -1;
+  if (cancelled) {
+    float *one = read_one_channel(file, channels, loudest, count);
+    if (one) {
+      free(samples);
+      samples = one;
+      out->single_channel = loudest;
+    }
   }
   out->samples = samples;
   out->frame_count = count;

@@ -167,6 +167,12 @@ if command -v sox > /dev/null; then
     ! grep -q "ends at" "$work/h.out" && ok || bad "falling glide, no start note: $(cat "$work/h.out")"
   "$cli" fit "$work/fall.wav" -o "$work/h.glb" --free-end --start-velocity 0,0.114,0.569 > "$work/h.out" &&
     ! grep -q "^note:" "$work/h.out" && ok || bad "falling glide with a start velocity still noted: $(cat "$work/h.out")"
+  # A stereo take with one channel phase-inverted: the average cancels, the
+  # louder channel is used alone, and the summary says so.
+  sox "$src/samples/three-accents.wav" -c 2 "$work/inverted.wav" remix 1 1v-0.9 &&
+    "$cli" fit "$work/inverted.wav" -o "$work/h.glb" > "$work/h.out" &&
+    grep -q "^note: the 2 channels cancel when averaged (one is phase-inverted): channel 1 alone was used$" "$work/h.out" &&
+    grep -q "^[^ ]*inverted.wav: 3 segments" "$work/h.out" && ok || bad "inverted stereo: $(cat "$work/h.out")"
 else
   bad "sox is not installed (make deps installs it): the poor-fit notes are not tested"
 fi

@@ -94,6 +94,29 @@ static double three_mono(size_t frame, int channel, double rate_hz) {
   return 0.4 * sine(frame, 0, rate_hz);
 }
 
+/* A phase-inverted pair: the average nearly cancels (5 % of the left), so
+ * the louder channel is taken alone. Left louder, then right louder. */
+static double inverted_left(size_t frame, int channel, double rate_hz) {
+  return channel == 0 ? sine(frame, 0, rate_hz) : -0.9 * sine(frame, 0, rate_hz);
+}
+static double inverted_right(size_t frame, int channel, double rate_hz) {
+  return channel == 1 ? sine(frame, 0, rate_hz) : -0.9 * sine(frame, 0, rate_hz);
+}
+/* Four channels, two inverted pairs of unequal levels: channel 2 is loudest. */
+static double inverted_four(size_t frame, int channel, double rate_hz) {
+  static const double gain[4] = {0.5, -0.5, 1.0, -0.95};
+  return gain[channel] * sine(frame, 0, rate_hz);
+}
+/* A quiet right channel, inverted: the average is 0.4 sin, 8 dB down on the
+ * left, not cancelled. */
+static double weak_inverted(size_t frame, int channel, double rate_hz) {
+  return channel == 0 ? sine(frame, 0, rate_hz) : -0.2 * sine(frame, 0, rate_hz);
+}
+static double weak_inverted_mono(size_t frame, int channel, double rate_hz) {
+  (void)channel;
+  return 0.4 * sine(frame, 0, rate_hz);
+}
+
 /* Beyond full scale: float files may hold it, and it must come through. */
 static double loud(size_t frame, int channel, double rate_hz) {
   (void)channel;
@@ -259,6 +282,7 @@ static void check_file(const char *name, int format, int rate_hz, int channels, 
     return;
   }
   check_audio(name, &audio, frames, rate_hz, channels, format_name, expected, tolerance);
+  CHECK_NEAR(audio.single_channel, -1, 0); /* the channels' average */
   intomo_audio_destroy(&audio);
   CHECK(is_zeroed(&audio));
 }
@@ -357,6 +381,54 @@ static void test_ogg(void) {
   CHECK_NEAR(sqrt(power / n), SINE_AMPLITUDE / sqrt(2.0), 0.02);
   CHECK_NEAR(dot / sqrt(power * sine_power), 1.0, 0.01);
   intomo_audio_destroy(&audio);
+}
+
+/* Channels whose average cancels: the loudest channel alone, from a file
+ * (WAV, FLAC: re-read after a seek) and from memory; a weaker inverted
+ * channel is still averaged. */
+static void test_cancelling_channels(void) {
+  static const struct {
+    const char *name;
+    int format, channels;
+    signal_fn written;
+    int expected_channel;
+  } cases[] = {
+      {"inverted-left.wav", SF_FORMAT_WAV | SF_FORMAT_PCM_16, 2, inverted_left, 0},
+      {"inverted-right.wav", SF_FORMAT_WAV | SF_FORMAT_PCM_16, 2, inverted_right, 1},
+      {"inverted-right.flac", SF_FORMAT_FLAC | SF_FORMAT_PCM_16, 2, inverted_right, 1},
+      {"inverted-four.wav", SF_FORMAT_WAV | SF_FORMAT_FLOAT, 4, inverted_four, 2},
+  };
+  const int rate = 22050;
+  const size_t frames = 11025; /* several read blocks */
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    const char *path = temp_path(cases[i].name);
+    CHECK(write_signal(path, cases[i].format, rate, cases[i].channels, frames,
+                       cases[i].written));
+    const char *format_name = (cases[i].format & SF_FORMAT_TYPEMASK) == SF_FORMAT_FLAC
+                                  ? "FLAC" : "WAV";
+    const double tolerance = (cases[i].format & SF_FORMAT_SUBMASK) == SF_FORMAT_FLOAT
+                                 ? TOL_FLOAT : TOL_PCM16;
+    intomo_audio audio;
+    intomo_error err;
+    scribble(&audio);
+    CHECK_STATUS(intomo_audio_decode_file(path, &audio, &err), INTOMO_OK);
+    check_audio(cases[i].name, &audio, frames, rate, cases[i].channels, format_name, sine,
+                tolerance);
+    CHECK_NEAR(audio.single_channel, cases[i].expected_channel, 0);
+    intomo_audio_destroy(&audio);
+    size_t size = 0;
+    unsigned char *bytes = read_bytes(path, &size);
+    CHECK(bytes != NULL);
+    scribble(&audio);
+    CHECK_STATUS(intomo_audio_decode_memory(bytes, size, cases[i].name, &audio, &err), INTOMO_OK);
+    check_audio(cases[i].name, &audio, frames, rate, cases[i].channels, format_name, sine,
+                tolerance);
+    CHECK_NEAR(audio.single_channel, cases[i].expected_channel, 0);
+    intomo_audio_destroy(&audio);
+    free(bytes);
+  }
+  check_file("weak-inverted.wav", SF_FORMAT_WAV | SF_FORMAT_PCM_16, rate, 2, frames,
+             weak_inverted, weak_inverted_mono, "WAV", TOL_PCM16);
 }
 
 static void test_stdin_and_memory(void) {
@@ -541,6 +613,7 @@ int main(void) {
   make_temp_dir();
   test_formats();
   test_ogg();
+  test_cancelling_channels();
   test_stdin_and_memory();
   test_errors();
   test_destroy();

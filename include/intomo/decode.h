@@ -13,10 +13,15 @@ extern "C" {
 /* Mono audio. Plain data: the arrays belong to the struct and are released by
  * intomo_audio_destroy(). */
 typedef struct intomo_audio {
-  float *samples;             /* frame_count mono samples (channel average) */
+  float *samples;             /* frame_count mono samples: the channels'
+                                 average, or one channel (single_channel) */
   size_t frame_count;         /* samples per channel in the file */
   double sample_rate_hz;      /* 8000 .. 192000 */
-  int channel_count_in_file;  /* channels averaged into samples, >= 1 */
+  int channel_count_in_file;  /* channels in the file, >= 1 */
+  int single_channel;         /* -1: samples are the channels' average; else
+                                 the 0-based channel they are, the loudest,
+                                 because the average cancelled (20 dB below
+                                 it: a phase-inverted channel) */
   char format_name[64];       /* e.g. "WAV", "FLAC" (libsndfile's name) */
 } intomo_audio;
 

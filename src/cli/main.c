@@ -391,6 +391,7 @@ typedef struct input_info {
   double duration_s;
   double sample_rate_hz;
   int channel_count;
+  int single_channel; /* -1: the channels' average; else the one channel used */
   double decode_s, analyse_s; /* wall-clock time of the two stages */
 } input_info;
 
@@ -415,6 +416,7 @@ static int load_contour(const cli_options *o, intomo_contour *contour, input_inf
   info->duration_s = (double)audio.frame_count / audio.sample_rate_hz;
   info->sample_rate_hz = audio.sample_rate_hz;
   info->channel_count = audio.channel_count_in_file;
+  info->single_channel = audio.single_channel;
   const char *name = strcmp(o->input, "-") == 0 ? "standard input" : o->input;
   intomo_status status = intomo_contour_analyse(&audio, &o->contour, name, contour, &err);
   intomo_audio_destroy(&audio);
@@ -583,8 +585,17 @@ static void print_fit_hint(const cli_options *o, const intomo_contour *contour,
     printf("note: the hand's speed follows the voice loosely; --plot shows where\n");
 }
 
+/* Says when the channels cancelled when averaged, and which one was used. */
+static void print_channel_note(const input_info *info) {
+  if (info->single_channel >= 0)
+    printf("note: the %d channels cancel when averaged (one is phase-inverted): channel %d "
+           "alone was used\n",
+           info->channel_count, info->single_channel + 1);
+}
+
 static void print_summary(const cli_options *o, const intomo_contour *contour,
-                          const intomo_fit_report *r, const double *via, size_t via_count) {
+                          const intomo_fit_report *r, const double *via, size_t via_count,
+                          const input_info *info) {
   printf("%s: %zu segment%s, %.2f s motion, R^2 %.3f, peak speed %.3f m/s\n", input_name(o),
          r->segment_count, r->segment_count == 1 ? "" : "s", r->duration_s, r->r_squared,
          r->peak_speed_m_per_s);
@@ -594,6 +605,7 @@ static void print_summary(const cli_options *o, const intomo_contour *contour,
     printf(" s of motion time\n");
   }
   if (!r->converged) printf("note: the solver stopped early (%s)\n", r->termination);
+  print_channel_note(info);
   print_fit_hint(o, contour, r);
   printf("wrote %s", o->output);
   const char *extra[3] = {o->csv, o->report, o->plot};
@@ -643,7 +655,7 @@ static int run_fit(const cli_options *o) {
     rc = write_fit_outputs(o, &contour, o->via_given ? NULL : &seg, via, via_count, &trajectory,
                            &report, &info);
   const double export_s = now_s() - started;
-  if (rc == 0 && !o->quiet) print_summary(o, &contour, &report, via, via_count);
+  if (rc == 0 && !o->quiet) print_summary(o, &contour, &report, via, via_count, &info);
   if (rc == 0 && o->verbose && !o->quiet)
     printf("stages: decode %.1f ms, analyse %.1f ms, segment %.1f ms, fit %.1f ms (Ceres %.1f ms, "
            "%d iterations), export %.1f ms\n",
