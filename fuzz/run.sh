@@ -104,6 +104,8 @@ seed_decode() {
     sox "$src" -e floating-point -b 32 "$dir/seed-float.wav" trim 0 0.3 2>/dev/null || true
     sox "$src" -b 8 -r 8000 "$dir/seed-8bit-8k.wav" trim 0 0.3 2>/dev/null || true
     sox "$src" -c 2 "$dir/seed-stereo.wav" trim 0 0.3 2>/dev/null || true
+    sox "$src" -c 2 "$dir/seed-stereo-inverted.wav" remix 1 1v-0.9 trim 0 0.3 2>/dev/null || true
+    sox "$src" -c 2 "$dir/seed-stereo-inverted.flac" remix 1v-0.9 1 trim 0 0.3 2>/dev/null || true
     sox "$src" -e u-law "$dir/seed-ulaw.wav" trim 0 0.3 2>/dev/null || true
     sox "$src" -e ima-adpcm "$dir/seed-ima.wav" trim 0 0.3 2>/dev/null || true
     sox "$src" "$dir/seed-ogg.ogg" trim 0 0.3 2>/dev/null || true
