@@ -71,56 +71,25 @@ static const char *display_name(const char *name) {
  * count): -20 dB. */
 static const double CANCELLED_MIX_RATIO = 0.01;
 
-/* Reads the frame_count frames of channel (of channels) again from the start
- * of file into a new array. NULL when the file cannot seek back, reads fewer
- * frames or a non-finite sample the second time, or memory runs out. */
-static float *read_one_channel(SNDFILE *file, int channels, int channel, size_t frame_count) {
-  if (sf_seek(file, 0, SEEK_SET) != 0) return NULL;
-  float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
-  float *samples = malloc(sizeof(float) * frame_count);
-  size_t count = 0;
-  while (block && samples && count < frame_count) {
-    sf_count_t want = frame_count - count < DECODE_BLOCK_FRAMES ? (sf_count_t)(frame_count - count)
-                                                                : DECODE_BLOCK_FRAMES;
-    sf_count_t got = sf_readf_float(file, block, want);
-    if (got <= 0) break;
-    for (sf_count_t f = 0; f < got; f++) {
-      const float v = block[(size_t)f * (size_t)channels + (size_t)channel];
-      if (!isfinite(v)) {
-        free(block);
-        free(samples);
-        return NULL;
-      }
-      samples[count + (size_t)f] = v;
-    }
-    count += (size_t)got;
-  }
-  free(block);
-  if (count != frame_count) {
-    free(samples);
-    return NULL;
-  }
-  return samples;
-}
-
-/* Reads every frame of an open SNDFILE, averaging channels; when the
- * average cancels, the loudest channel alone (out->single_channel). */
-static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
-                                     const char *name, double max_duration_s,
-                                     intomo_audio *out, intomo_error *err) {
+/* Reads the frames of an open SNDFILE from where it stands into a new array
+ * (*samples_out, *count_out): the channels' average (channel -1) or one
+ * channel. energy, when not NULL, has channels + 1 entries, zeroed: each
+ * channel's energy is added to it, and the average's to energy[channels]. */
+static intomo_status read_frames(SNDFILE *file, const SF_INFO *info, const char *name,
+                                 double max_duration_s, int channel, double *energy,
+                                 float **samples_out, size_t *count_out, intomo_error *err) {
+  *samples_out = NULL;
+  *count_out = 0;
   const int channels = info->channels;
   const double max_frames = max_duration_s * info->samplerate;
   float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
-  double *channel_energy = calloc((size_t)channels, sizeof(double));
-  double mix_energy = 0.0;
   size_t capacity = info->frames > 0 && (uint64_t)info->frames < SIZE_MAX / sizeof(float)
                         ? (size_t)info->frames
                         : DECODE_BLOCK_FRAMES;
   float *samples = malloc(sizeof(float) * capacity);
-  if (!block || !samples || !channel_energy) {
+  if (!block || !samples) {
     free(block);
     free(samples);
-    free(channel_energy);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory decoding audio",
                             display_name(name));
   }
@@ -131,7 +100,6 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
     if ((double)(count + (size_t)got) > max_frames) {
       free(block);
       free(samples);
-      free(channel_energy);
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                               "%s: the audio is longer than the %g s limit (raise it with "
                               "--max-duration)",
@@ -144,7 +112,6 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
       if (!bigger) {
         free(block);
         free(samples);
-        free(channel_energy);
         return intomo_error_set(err, INTOMO_ERR_NO_MEMORY,
                                 "%s: out of memory decoding audio", display_name(name));
       }
@@ -152,32 +119,26 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
       capacity = grown;
     }
     for (sf_count_t f = 0; f < got; f++) {
+      const float *frame = block + (size_t)f * (size_t)channels;
       double sum = 0.0;
       for (int c = 0; c < channels; c++) {
-        float v = block[(size_t)f * (size_t)channels + (size_t)c];
-        if (!isfinite(v)) {
+        if (!isfinite(frame[c])) {
           free(block);
           free(samples);
-          free(channel_energy);
           return intomo_error_set(err, INTOMO_ERR_FORMAT,
                                   "%s: the audio contains NaN or infinite samples (frame %lld)",
                                   display_name(name), (long long)(count + (size_t)f));
         }
-        sum += v;
-        channel_energy[c] += (double)v * v;
+        sum += frame[c];
+        if (energy) energy[c] += (double)frame[c] * frame[c];
       }
-      samples[count + (size_t)f] = (float)(sum / channels);
-      mix_energy += (sum / channels) * (sum / channels);
+      const double mean = sum / channels;
+      samples[count + (size_t)f] = channel < 0 ? (float)mean : frame[channel];
+      if (energy) energy[channels] += mean * mean;
     }
     count += (size_t)got;
   }
   free(block);
-  int loudest = 0;
-  for (int c = 1; c < channels; c++)
-    if (channel_energy[c] > channel_energy[loudest]) loudest = c;
-  const int cancelled = channels > 1 && channel_energy[loudest] > 0.0 &&
-                        mix_energy < CANCELLED_MIX_RATIO * channel_energy[loudest] / channels;
-  free(channel_energy);
   if (sf_error(file) != SF_ERR_NO_ERROR) {
     free(samples);
     return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: decoding failed: %s",
@@ -188,15 +149,51 @@ static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
     return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: the audio has no samples",
                             display_name(name));
   }
+  *samples_out = samples;
+  *count_out = count;
+  return INTOMO_OK;
+}
+
+/* Reads every frame of an open SNDFILE, averaging channels; when the average
+ * cancels, the loudest channel alone, read again from the start
+ * (out->single_channel). If that second read fails, the average stays. */
+static intomo_status read_all_frames(SNDFILE *file, const SF_INFO *info,
+                                     const char *name, double max_duration_s,
+                                     intomo_audio *out, intomo_error *err) {
+  const int channels = info->channels;
+  /* Only several channels can cancel: a mono file is read without energies. */
+  double *energy = channels > 1 ? calloc((size_t)channels + 1, sizeof(double)) : NULL;
+  if (channels > 1 && !energy)
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory decoding audio",
+                            display_name(name));
+  float *samples = NULL;
+  size_t count = 0;
+  intomo_status status =
+      read_frames(file, info, name, max_duration_s, -1, energy, &samples, &count, err);
   out->single_channel = -1;
-  if (cancelled) {
-    float *one = read_one_channel(file, channels, loudest, count);
-    if (one) {
-      free(samples);
-      samples = one;
-      out->single_channel = loudest;
+  if (status == INTOMO_OK && energy) {
+    int loudest = 0;
+    for (int c = 1; c < channels; c++)
+      if (energy[c] > energy[loudest]) loudest = c;
+    if (energy[loudest] > 0.0 &&
+        energy[channels] < CANCELLED_MIX_RATIO * energy[loudest] / channels &&
+        sf_seek(file, 0, SEEK_SET) == 0) {
+      float *one = NULL;
+      size_t one_count = 0;
+      intomo_error ignored;
+      if (read_frames(file, info, name, max_duration_s, loudest, NULL, &one, &one_count,
+                      &ignored) == INTOMO_OK &&
+          one_count == count) {
+        free(samples);
+        samples = one;
+        out->single_channel = loudest;
+      } else {
+        free(one);
+      }
     }
   }
+  free(energy);
+  if (status != INTOMO_OK) return status;
   out->samples = samples;
   out->frame_count = count;
   return INTOMO_OK;
