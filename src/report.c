@@ -174,15 +174,11 @@ static void json_positive(json_writer *w, const char *key, double value) {
 static intomo_status json_finish(json_writer *w, const char *what, intomo_bytes *out,
                                  intomo_error *err) {
   json_raw(w, "\n");
-  if (w->text.failed || w->misused || w->depth != 0) {
+  if (!w->text.failed && (w->misused || w->depth != 0)) {
     free(w->text.data);
-    if (w->text.failed)
-      return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", what);
     return intomo_error_set(err, INTOMO_ERR_INTERNAL, "%s: unbalanced JSON writer", what);
   }
-  out->data = (unsigned char *)w->text.data;
-  out->size = w->text.size;
-  return INTOMO_OK;
+  return intomo_text_finish(&w->text, what, out, err);
 }
 
 /* --- the report ------------------------------------------------------------ */
