@@ -156,7 +156,8 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
       scene.shoulder_rotation = shoulder;
       scene.elbow_rotation = elbow;
     }
-    if (status == INTOMO_OK) status = intomo_gltf_write_memory(&scene, format, bin_uri, gltf, bin, err);
+    if (status == INTOMO_OK)
+      status = intomo_gltf_write_memory(&scene, format, bin_uri, gltf, bin, err);
     free(poses);
     free(shoulder);
     free(elbow);
@@ -213,19 +214,27 @@ intomo_status intomo_output_set_commit(const intomo_output_set *set, intomo_erro
                                    err);
 }
 
+intomo_status intomo_clip_format_for_path(const char *path, intomo_gltf_format *format,
+                                          intomo_error *err) {
+  if (!path || !*path)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no clip path given");
+  if (has_extension(path, ".glb")) *format = INTOMO_GLTF_BINARY;
+  else if (has_extension(path, ".gltf")) *format = INTOMO_GLTF_TEXT;
+  else
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "%s: the clip's name must end in .glb or .gltf", path);
+  return INTOMO_OK;
+}
+
 intomo_status intomo_export_gltf_add(intomo_output_set *set, const char *path,
                                      const intomo_trajectory *trajectory,
                                      const intomo_fit_endpoints *endpoints,
                                      const intomo_fit_report *report,
                                      const intomo_clip_options *options, intomo_error *err) {
-  if (!set || !path || !*path)
-    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no clip path given");
+  if (!set) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no output set given");
   intomo_gltf_format format;
-  if (has_extension(path, ".glb")) format = INTOMO_GLTF_BINARY;
-  else if (has_extension(path, ".gltf")) format = INTOMO_GLTF_TEXT;
-  else
-    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
-                            "%s: the clip's name must end in .glb or .gltf", path);
+  intomo_status format_status = intomo_clip_format_for_path(path, &format, err);
+  if (format_status != INTOMO_OK) return format_status;
   char *bin_path = NULL;
   if (format == INTOMO_GLTF_TEXT) {
     size_t stem = strlen(path) - strlen(".gltf");
@@ -281,8 +290,9 @@ intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
     const double *p = at.position_m, *v = at.velocity_m_per_s;
     double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
     intomo_text_append(&b, "%.6f,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", times[i],
-                report->active_start_s + times[i] * report->audio_per_motion_s, p[0], p[1], p[2],
-                v[0], v[1], v[2], speed, intomo_fit_target_speed(contour, report, times[i]));
+                       report->active_start_s + times[i] * report->audio_per_motion_s, p[0],
+                       p[1], p[2], v[0], v[1], v[2], speed,
+                       intomo_fit_target_speed(contour, report, times[i]));
   }
   free(times);
   return intomo_text_finish(&b, "CSV", csv, err);
@@ -297,8 +307,8 @@ intomo_status intomo_export_contour_csv_memory(const intomo_contour *c, intomo_b
   intomo_text b = {0};
   intomo_text_append(&b, "time_s,f0_hz,voiced_prob,loudness_db,feature\n");
   for (size_t i = 0; i < c->frame_count; i++)
-    intomo_text_append(&b, "%.6f,%.4f,%.4f,%.3f,%.6f\n", c->time_s[i], c->f0_hz[i], c->voiced_prob[i],
-                c->loudness_db[i], c->feature[i]);
+    intomo_text_append(&b, "%.6f,%.4f,%.4f,%.3f,%.6f\n", c->time_s[i], c->f0_hz[i],
+                       c->voiced_prob[i], c->loudness_db[i], c->feature[i]);
   return intomo_text_finish(&b, "CSV", csv, err);
 }
 

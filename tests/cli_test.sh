@@ -218,6 +218,10 @@ expect_error "one file for two outputs" "named by both -o and --csv" "$work/out.
 expect_error "one file, two spellings" "named by both --report and --plot" "$work/./out.json" -- fit "$wav" -o "$work/out.glb" --report "$work/out.json" --plot "$work/./out.json"
 expect_error "the .gltf's .bin as the CSV" "named by both -o .the .bin beside the .gltf. and --csv" "$work/out.bin" -- fit "$wav" -o "$work/out.gltf" --csv "$work/out.bin"
 expect_error "contour CSV and plot one file" "named by both -o and --plot" "$work/out.csv" -- contour "$wav" -o "$work/out.csv" --plot "$work/out.csv"
+mkdir -p "$work/farm"
+expect_error "wrong extension, 'arm' in the path" ".glb or .gltf" "$work/farm/out.obj" -- fit "$wav" -o "$work/farm/out.obj"
+grep -q -- "--rig none" "$work/stderr" && bad "a wrong extension got the arm's-reach advice: $(cat "$work/stderr")" || ok
+expect_error "the .GLTF's .bin as the CSV" "named by both -o .the .bin beside the .gltf. and --csv" "$work/out.bin" -- fit "$wav" -o "$work/out.GLTF" --csv "$work/out.bin"
 expect_error "--segments 0" "whole number" "--segments" -- fit "$wav" -o "$work/out.glb" --segments 0
 expect_error "--segments 5 on 3 accents" "only 3 peaks" "$src/samples/three-accents.wav" -- fit "$src/samples/three-accents.wav" -o "$work/out.glb" --segments 5
 expect_error "--via outside" "via-point" "$wav" -- fit "$wav" -o "$work/out.glb" --via 0.5,99

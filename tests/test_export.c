@@ -56,6 +56,24 @@ static void make_motion(intomo_trajectory *t, intomo_fit_endpoints *e, intomo_fi
   for (int i = 1; i < 81; i++) c->time_s[i] = 0.25 + 0.01 * i;
 }
 
+static void test_clip_format(void) {
+  intomo_gltf_format format = INTOMO_GLTF_TEXT;
+  intomo_error err;
+  CHECK_STATUS(intomo_clip_format_for_path("reach.glb", &format, &err), INTOMO_OK);
+  CHECK(format == INTOMO_GLTF_BINARY);
+  CHECK_STATUS(intomo_clip_format_for_path("dir/Reach.GLTF", &format, &err), INTOMO_OK);
+  CHECK(format == INTOMO_GLTF_TEXT);
+  CHECK_STATUS(intomo_clip_format_for_path("farm/reach.obj", &format, &err),
+               INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "farm/reach.obj: the clip's name must end in .glb or .gltf");
+  CHECK_STATUS(intomo_clip_format_for_path("dir/.glb", &format, &err),
+               INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_STATUS(intomo_clip_format_for_path(".glb", &format, &err),
+               INTOMO_ERR_INVALID_ARGUMENT); /* no name before the ending */
+  CHECK_STATUS(intomo_clip_format_for_path("", &format, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_STATUS(intomo_clip_format_for_path(NULL, &format, &err), INTOMO_ERR_INVALID_ARGUMENT);
+}
+
 static void test_csv(void) {
   intomo_trajectory t;
   intomo_fit_endpoints e;
@@ -230,6 +248,7 @@ static void test_atomic_files(void) {
 
 int main(void) {
   test_key_times();
+  test_clip_format();
   test_csv();
   test_gltf_memory();
   test_atomic_files();

@@ -50,14 +50,20 @@ intomo_status intomo_clip_key_times(double duration_s, double fps,
                                     double **times_s, size_t *count,
                                     intomo_error *err);
 
+/* The clip format a file name asks for: ".glb" (any case) binary, ".gltf"
+ * text (JSON plus STEM.bin beside it). Any other ending is an
+ * INTOMO_ERR_INVALID_ARGUMENT naming path. */
+intomo_status intomo_clip_format_for_path(const char *path, intomo_gltf_format *format,
+                                          intomo_error *err);
+
 /* Builds the glTF clip in memory: a Hand node animated in translation
  * (animation "Reach", LINEAR keys), a Target node with a cup mesh at the
  * target, Start, Path and ViaN markers and, with the arm rig, Torso, Head
  * and the joints Shoulder > Elbow > Wrist animated in rotation so that the
  * wrist is on the hand at every key (docs/clip.md). A key out of the arm's
- * reach is an INTOMO_ERR_INVALID_ARGUMENT naming its time. INTOMO_GLTF_BINARY fills *gltf with a GLB and leaves *bin empty;
- * INTOMO_GLTF_TEXT fills *gltf with JSON whose buffer uri is bin_uri and
- * *bin with that buffer. The caller owns both (intomo_bytes_destroy). */
+ * reach is an INTOMO_ERR_INVALID_ARGUMENT naming its time. INTOMO_GLTF_BINARY
+ * fills *gltf with a GLB and leaves *bin empty; INTOMO_GLTF_TEXT fills *gltf
+ * with JSON whose buffer uri is bin_uri and *bin with that buffer. The caller owns both (intomo_bytes_destroy). */
 intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
                                         const intomo_fit_endpoints *endpoints,
                                         const intomo_fit_report *report,

@@ -367,10 +367,14 @@ static int same_path(const char *a, const char *b) {
  * two options name (a .gltf clip also writes the .bin beside it). */
 static int check_outputs(const cli_options *o) {
   char bin_path[4096] = "";
+  intomo_gltf_format format;
+  intomo_error ignored;
   const size_t output_length = o->output ? strlen(o->output) : 0;
-  if (output_length > 5 && output_length < sizeof bin_path &&
-      strcmp(o->output + output_length - 5, ".gltf") == 0)
-    snprintf(bin_path, sizeof bin_path, "%.*s.bin", (int)(output_length - 5), o->output);
+  if (strcmp(o->command, "fit") == 0 &&
+      intomo_clip_format_for_path(o->output, &format, &ignored) == INTOMO_OK &&
+      format == INTOMO_GLTF_TEXT && output_length < sizeof bin_path)
+    snprintf(bin_path, sizeof bin_path, "%.*s.bin", (int)(output_length - strlen(".gltf")),
+             o->output);
   const char *outputs[5] = {o->output, bin_path[0] ? bin_path : NULL, o->csv, o->report, o->plot};
   const char *names[5] = {"-o", "-o (the .bin beside the .gltf)", "--csv", "--report", "--plot"};
   for (int i = 0; i < 5; i++) {
@@ -417,8 +421,8 @@ static int load_contour(const cli_options *o, intomo_contour *contour, input_inf
   info->sample_rate_hz = audio.sample_rate_hz;
   info->channel_count = audio.channel_count_in_file;
   info->single_channel = audio.single_channel;
-  const char *name = strcmp(o->input, "-") == 0 ? "standard input" : o->input;
-  intomo_status status = intomo_contour_analyse(&audio, &o->contour, name, contour, &err);
+  intomo_status status =
+      intomo_contour_analyse(&audio, &o->contour, input_name(o), contour, &err);
   intomo_audio_destroy(&audio);
   info->analyse_s = now_s() - started;
   if (status != INTOMO_OK) return fail("%s%s", err.message, "");
@@ -505,9 +509,13 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
   intomo_clip_options clip = {o->fps, input_name(o), o->rig, &o->arm};
   intomo_bytes bytes = {0};
   int rc = 0;
-  if (intomo_export_gltf_add(&outputs, o->output, trajectory, &o->endpoints, report, &clip,
-                             &err) != INTOMO_OK) {
-    if (strstr(err.message, "arm"))
+  const intomo_status clip_status =
+      intomo_export_gltf_add(&outputs, o->output, trajectory, &o->endpoints, report, &clip, &err);
+  if (clip_status != INTOMO_OK) {
+    /* The clip's name, the rig and the frame rate are checked already and
+     * every output has its own file: an invalid argument here is a key out of
+     * the arm's reach (export.h). */
+    if (o->rig == INTOMO_RIG_ARM && clip_status == INTOMO_ERR_INVALID_ARGUMENT)
       rc = fail("%s: %s; move --start/--target or --shoulder, lengthen --upper-arm/--forearm, "
                 "or use --rig none", input_name(o), err.message);
     else
@@ -558,11 +566,8 @@ static const double HIGH_END_FRACTION = 0.5;
  * still (the start at rest, or the end with the default rest end). */
 static void print_fit_hint(const cli_options *o, const intomo_contour *contour,
                            const intomo_fit_report *r) {
-  if (!(r->r_squared < LOW_FIT_R_SQUARED) || contour->frame_count == 0) return;
-  double peak_m_per_s = 0.0;
-  for (size_t j = contour->active_first; j <= contour->active_last; j++)
-    if (r->k_m_per_s * contour->feature[j] > peak_m_per_s)
-      peak_m_per_s = r->k_m_per_s * contour->feature[j];
+  if (!(r->r_squared < LOW_FIT_R_SQUARED)) return;
+  const double peak_m_per_s = intomo_fit_target_speed(contour, r, r->peak_target_time_s);
   const double start_fraction =
       peak_m_per_s > 0.0 ? intomo_fit_target_speed(contour, r, 0.0) / peak_m_per_s : 0.0;
   const double end_fraction =
@@ -617,11 +622,14 @@ static void print_summary(const cli_options *o, const intomo_contour *contour,
 static int run_fit(const cli_options *o) {
   if (!o->output)
     return fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s", o->input, "");
+  intomo_gltf_format format;
+  intomo_error err;
+  if (intomo_clip_format_for_path(o->output, &format, &err) != INTOMO_OK)
+    return fail("%s%s", err.message, "");
   if (check_outputs(o)) return 1;
   intomo_contour contour;
   input_info info;
   if (load_contour(o, &contour, &info)) return 1;
-  intomo_error err;
   intomo_segmentation seg = {0};
   const double *via = o->via_time_s;
   size_t via_count = o->via_count;
