@@ -389,7 +389,7 @@ double intomo_fit_target_speed(const intomo_contour *c, const intomo_fit_report 
   double audio_time = r->active_start_s + time_s * r->audio_per_motion_s;
   double position = (audio_time - c->time_s[0]) / c->hop_s;
   double first = (double)c->active_first, last = (double)c->active_last;
-  if (position < first - 1e-9 || position > last + 1e-9) return 0.0;
+  if (!(position >= first - 1e-9 && position <= last + 1e-9)) return 0.0; /* NaN too */
   position = fmin(fmax(position, first), last);
   size_t i = (size_t)floor(position);
   if (i >= c->active_last) return r->k_m_per_s * c->feature[c->active_last];

@@ -124,21 +124,6 @@ static void axes_fit(plot_axes *a, double duration_s, double lo, double hi, doub
 
 /* --- the data ------------------------------------------------------------- */
 
-/* k·P at motion time time_s: the contour's feature linearly interpolated
- * between frames of the active region, 0 outside it (as
- * intomo_fit_target_speed computes it, without needing the fit module). */
-static double target_speed_at(const intomo_contour *c, const intomo_fit_report *r, double time_s) {
-  double audio_time_s = r->active_start_s + time_s * r->audio_per_motion_s;
-  double position = (audio_time_s - c->time_s[0]) / c->hop_s;
-  double first = (double)c->active_first, last = (double)c->active_last;
-  if (!(position >= first - 1e-9 && position <= last + 1e-9)) return 0.0;
-  position = fmin(fmax(position, first), last);
-  size_t i = (size_t)floor(position);
-  if (i >= c->active_last) return r->k_m_per_s * c->feature[c->active_last];
-  double t = position - (double)i;
-  return r->k_m_per_s * (c->feature[i] * (1.0 - t) + c->feature[i + 1] * t);
-}
-
 static double frame_motion_time_s(const intomo_contour *c, const intomo_fit_report *r, size_t j) {
   return (c->time_s[j] - r->active_start_s) / r->audio_per_motion_s;
 }
@@ -387,7 +372,7 @@ static void draw_peaks(intomo_text *b, const plot_axes *a, const intomo_contour 
   for (size_t i = 0; i < g->peak_count; i++) {
     double time_s = (g->peaks[i].time_s - r->active_start_s) / r->audio_per_motion_s;
     double clamped = fmin(fmax(time_s, 0.0), a->duration_s);
-    double speed = target_speed_at(c, r, clamped);
+    double speed = intomo_fit_target_speed(c, r, clamped);
     intomo_text_append(b, "<path class=\"peak\" d=\"M %.2f,%.2f l -5,-9 h 10 z\" fill=\"%s\"><title>"
                   "peak at %.3f s</title></path>\n",
                axis_x(a, clamped), axis_y(a, speed) - 2.0, COLOR_PEAK, time_s);
