@@ -19,16 +19,11 @@
 
 #include "intomo/intomo.h"
 
+#define FUZZ_HARNESS "fuzz_analyse"
+#include "fuzz_check.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-#define FUZZ_CHECK(condition)                                                      \
-  do {                                                                             \
-    if (!(condition)) {                                                            \
-      fprintf(stderr, "fuzz_analyse: contract broken: %s (%s:%d)\n", #condition,  \
-              __FILE__, __LINE__);                                                 \
-      __builtin_trap();                                                            \
-    }                                                                              \
-  } while (0)
 
 enum { HEADER_BYTES = 4 };
 
@@ -46,13 +41,6 @@ static const double F0_RANGES_HZ[8][2] = {{0.0, 0.0},    {75.0, 400.0}, {50.0, 1
 static const double YIN_THRESHOLDS[8] = {0.0, 0.05, 0.10, 0.15, 0.30, 0.50, 0.95, 1.0};
 /* 0 is the default; 60 is outside 0 .. 50. */
 static const double FLOOR_PERCENTILES[4] = {0.0, 10.0, 50.0, 60.0};
-
-static int is_zeroed(const void *p, size_t n) {
-  const unsigned char *b = p;
-  for (size_t i = 0; i < n; i++)
-    if (b[i]) return 0;
-  return 1;
-}
 
 static void check_contour(const intomo_contour *c) {
   FUZZ_CHECK(c->frame_count >= 2 && c->hop_s > 0.0);

@@ -14,6 +14,9 @@
 
 #include "intomo/intomo.h"
 
+#define FUZZ_HARNESS "fuzz_decode"
+#include "fuzz_check.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 const char *__lsan_default_suppressions(void);
 
@@ -23,26 +26,6 @@ const char *__lsan_default_suppressions(void);
  * Only allocations made inside libvorbis are exempt. */
 const char *__lsan_default_suppressions(void) { return "leak:libvorbis.so\n"; }
 
-#define FUZZ_CHECK(condition)                                                      \
-  do {                                                                             \
-    if (!(condition)) {                                                            \
-      fprintf(stderr, "fuzz_decode: contract broken: %s (%s:%d)\n", #condition,   \
-              __FILE__, __LINE__);                                                 \
-      __builtin_trap();                                                            \
-    }                                                                              \
-  } while (0)
-
-static int message_is_one_line(const intomo_error *err) {
-  const void *nul = memchr(err->message, '\0', sizeof err->message);
-  return nul != NULL && memchr(err->message, '\n', (size_t)((const char *)nul - err->message)) == NULL;
-}
-
-static int is_zeroed(const void *p, size_t n) {
-  const unsigned char *b = p;
-  for (size_t i = 0; i < n; i++)
-    if (b[i]) return 0;
-  return 1;
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   intomo_audio audio;

@@ -36,16 +36,11 @@
 
 #include "intomo/intomo.h"
 
+#define FUZZ_HARNESS "fuzz_fit"
+#include "fuzz_check.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-#define FUZZ_CHECK(condition)                                                      \
-  do {                                                                             \
-    if (!(condition)) {                                                            \
-      fprintf(stderr, "fuzz_fit: contract broken: %s (%s:%d)\n", #condition,      \
-              __FILE__, __LINE__);                                                 \
-      __builtin_trap();                                                            \
-    }                                                                              \
-  } while (0)
 
 enum { HEADER_BYTES = 26, MAX_FRAMES = 600, MAX_VIA = 6 };
 
@@ -61,15 +56,6 @@ static const double JERK_WEIGHTS[16] = {0.0,  0.0,  1e-8, 1e-7, 1e-6, 1e-5, 1e-4
 static const double EPSILONS[16] = {0.0,  0.0,  0.0,  0.0, 1e-6, 1e-5, 1e-4, 1e-3,
                                     1e-2, 0.1,  1.0,  1e-12, 1e3, -1e-4, NAN, INFINITY};
 static const double FPS[4] = {0.0, 24.0, 30.0, 120.0};
-
-static double signed_unit(uint8_t b) { return ((double)b - 127.5) / 127.5; } /* -1 .. 1 */
-
-static int is_zeroed(const void *p, size_t n) {
-  const unsigned char *b = p;
-  for (size_t i = 0; i < n; i++)
-    if (b[i]) return 0;
-  return 1;
-}
 
 static int cmp_double(const void *a, const void *b) {
   double x = *(const double *)a, y = *(const double *)b;

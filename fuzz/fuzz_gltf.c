@@ -24,16 +24,11 @@
 
 #include "intomo/intomo.h"
 
+#define FUZZ_HARNESS "fuzz_gltf"
+#include "fuzz_check.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-#define FUZZ_CHECK(condition)                                                      \
-  do {                                                                             \
-    if (!(condition)) {                                                            \
-      fprintf(stderr, "fuzz_gltf: contract broken: %s (%s:%d)\n", #condition,     \
-              __FILE__, __LINE__);                                                 \
-      __builtin_trap();                                                            \
-    }                                                                              \
-  } while (0)
 
 enum { MAX_KNOTS = 20, NAME_BYTES = 12, MAX_FRAMES = 256 };
 
@@ -47,8 +42,6 @@ static uint8_t take(reader *r) {
   r->left--;
   return *r->p++;
 }
-
-static double signed_unit(uint8_t b) { return ((double)b - 127.5) / 127.5; } /* -1 .. 1 */
 
 /* 0 is the default (60); 0.5 and 2000 are outside 1 .. 1000. */
 static const double FPS[8] = {0.0, 1.0, 24.0, 30.0, 60.0, 1000.0, 0.5, 2000.0};

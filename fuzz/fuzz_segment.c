@@ -25,16 +25,11 @@
 
 #include "intomo/intomo.h"
 
+#define FUZZ_HARNESS "fuzz_segment"
+#include "fuzz_check.h"
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-#define FUZZ_CHECK(condition)                                                      \
-  do {                                                                             \
-    if (!(condition)) {                                                            \
-      fprintf(stderr, "fuzz_segment: contract broken: %s (%s:%d)\n", #condition,  \
-              __FILE__, __LINE__);                                                 \
-      __builtin_trap();                                                            \
-    }                                                                              \
-  } while (0)
 
 enum { HEADER_BYTES = 8, MAX_FRAMES = 4000 };
 
