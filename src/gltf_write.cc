@@ -34,6 +34,7 @@
 #include <tiny_gltf.h>  // the shared library: no TINYGLTF_IMPLEMENTATION
 
 #include "intomo/status.h"
+#include "text.h"
 
 namespace {
 
@@ -397,32 +398,9 @@ std::string sanitize_utf8(const char *text) {
   std::string out;
   const unsigned char *s = reinterpret_cast<const unsigned char *>(text);
   const size_t n = std::strlen(text);
-  size_t i = 0;
-  while (i < n) {
-    const unsigned char c = s[i];
-    size_t len = 0;
-    uint32_t cp = 0;
-    if (c < 0x80) {
-      len = 1;
-      cp = c;
-    } else if (c >= 0xC2 && c <= 0xDF) {
-      len = 2;
-      cp = c & 0x1Fu;
-    } else if (c >= 0xE0 && c <= 0xEF) {
-      len = 3;
-      cp = c & 0x0Fu;
-    } else if (c >= 0xF0 && c <= 0xF4) {
-      len = 4;
-      cp = c & 0x07u;
-    }
-    bool ok = len > 0 && i + len <= n;
-    for (size_t k = 1; ok && k < len; ++k) {
-      if ((s[i + k] & 0xC0u) != 0x80u) ok = false;
-      cp = (cp << 6) | (s[i + k] & 0x3Fu);
-    }
-    if (ok && len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) ok = false;
-    if (ok && len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) ok = false;
-    if (ok) {
+  for (size_t i = 0; i < n;) {
+    const size_t len = intomo_utf8_sequence_length(s + i, n - i);
+    if (len > 0) {
       out.append(text + i, len);
       i += len;
     } else {
