@@ -156,6 +156,18 @@ static void test_gltf_memory(void) {
   free(json);
   intomo_bytes_destroy(&text);
   intomo_bytes_destroy(&bin);
+  /* A file name that is not UTF-8 (Latin-1 e-acute, a stray continuation
+   * byte, a truncated sequence): each bad byte becomes U+FFFD, the rest stays. */
+  intomo_clip_options latin1 = {30.0, "caf\xe9-\x80-\xe6\x97.wav", INTOMO_RIG_NONE, NULL};
+  CHECK_STATUS(intomo_export_gltf_memory(&t, &e, &r, &latin1, INTOMO_GLTF_TEXT, "clip.bin",
+                                         &text, &bin, NULL),
+               INTOMO_OK);
+  json = calloc(text.size + 1, 1);
+  memcpy(json, text.data, text.size);
+  CHECK_CONTAINS(json, "caf\xef\xbf\xbd-\xef\xbf\xbd-\xef\xbf\xbd\xef\xbf\xbd.wav");
+  free(json);
+  intomo_bytes_destroy(&text);
+  intomo_bytes_destroy(&bin);
   intomo_trajectory_destroy(&t);
   intomo_contour_destroy(&c);
 }
