@@ -3,7 +3,7 @@
  *
  * Input layout (fixed-size decoding; missing bytes read as 0):
  *   byte 0   sample rate: low 2 bits choose 8000 / 16000 / 22050 / 44100 Hz
- *   byte 1   bit 0 feature (pitch / loudness), bit 1 whole_span,
+ *   byte 1   bit 0 feature (pitch / loudness), bit 1 longest_stretch,
  *            bits 2..4 hop choice, bits 5..7 longest bridged gap choice
  *   byte 2   low 3 bits F0 range choice, high bits YIN threshold choice
  *   byte 3   floor percentile choice
@@ -68,7 +68,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   intomo_contour_options options;
   memset(&options, 0, sizeof options);
   options.feature = (header[1] & 1) ? INTOMO_FEATURE_LOUDNESS : INTOMO_FEATURE_PITCH;
-  options.whole_span = (header[1] >> 1) & 1;
+  options.longest_stretch = (header[1] >> 1) & 1;
   options.hop_s = HOPS_S[(header[1] >> 2) & 7];
   options.max_gap_s = GAPS_S[(header[1] >> 5) & 7];
   options.f0_min_hz = F0_RANGES_HZ[header[2] & 7][0];

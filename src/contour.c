@@ -259,14 +259,14 @@ static void bridge_gaps(double *values, const unsigned char *known, size_t first
 /* The active region: the voiced stretch (voiced frames joined across gaps of
  * at most max_gap frames) that lasts longest, or, for the whole span, the
  * first to the last voiced frame. */
-static void active_region(const unsigned char *voiced, size_t n, size_t max_gap, int whole_span,
+static void active_region(const unsigned char *voiced, size_t n, size_t max_gap, int longest_stretch,
                           size_t *first, size_t *last) {
   size_t i = 0;
   while (!voiced[i]) i++;
   size_t best_first = i, best_last = i, start = i, end = i;
   for (i = i + 1; i < n; i++) {
     if (!voiced[i]) continue;
-    if (i - end - 1 > max_gap && !whole_span) start = i; /* a new stretch */
+    if (i - end - 1 > max_gap && longest_stretch) start = i; /* a new stretch */
     end = i;
     if (end - start > best_last - best_first) {
       best_first = start;
@@ -339,7 +339,7 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
   median_smooth_voiced(out->f0_hz, voiced, frame_count, F0_MEDIAN_FRAMES / 2, scratch, scratch2);
 
   size_t first, last;
-  active_region(voiced, frame_count, (size_t)llround(o.max_gap_s / o.hop_s), o.whole_span, &first,
+  active_region(voiced, frame_count, (size_t)llround(o.max_gap_s / o.hop_s), o.longest_stretch, &first,
                 &last);
   first = extend_edge(out, &track, voiced, first, -1);
   last = extend_edge(out, &track, voiced, last, +1);

@@ -273,7 +273,7 @@ static void write_options(json_writer *w, const intomo_report_context *c,
   json_exact(w, "yin_threshold", contour.yin_threshold);
   json_exact(w, "floor_percentile", contour.floor_percentile);
   json_exact(w, "max_gap_s", contour.max_gap_s);
-  json_string(w, "span", contour.whole_span ? "whole" : "longest");
+  json_string(w, "span", contour.longest_stretch ? "longest" : "whole");
   json_string(w, "segments", mode);
   if (segment.segment_count > 0)
     json_integer(w, "segment_count", segment.segment_count);

@@ -177,9 +177,10 @@ static void test_options_and_from_feature(void) {
   intomo_contour_destroy(NULL);
 }
 
-/* Two glides separated by a pause: a short pause is bridged, a long one
- * splits the voice and the motion follows the longer stretch (or the whole
- * span when asked). */
+/* Two glides separated by a pause: by default the whole utterance is the
+ * active region, the pause bridged; with longest_stretch a short pause is
+ * bridged and a long one splits the voice, the motion following the longer
+ * stretch. */
 static void test_gaps(void) {
   const double rate = 16000.0;
   const double pauses[2] = {0.15, 0.5};
@@ -197,7 +198,9 @@ static void test_gaps(void) {
     const double second_start = (double)(first.frame_count + gap) / rate;
     intomo_contour c;
     intomo_error err;
-    CHECK_STATUS(intomo_contour_analyse(&both, NULL, "pause.wav", &c, &err), INTOMO_OK);
+    intomo_contour_options longest = {0};
+    longest.longest_stretch = 1;
+    CHECK_STATUS(intomo_contour_analyse(&both, &longest, "pause.wav", &c, &err), INTOMO_OK);
     if (c.frame_count) {
       if (k == 0) { /* bridged: one region from the first onset to the end */
         CHECK_NEAR(c.time_s[c.active_first], 0.1, 0.03);
@@ -210,9 +213,7 @@ static void test_gaps(void) {
       }
     }
     intomo_contour_destroy(&c);
-    intomo_contour_options o = {0};
-    o.whole_span = 1;
-    CHECK_STATUS(intomo_contour_analyse(&both, &o, "pause.wav", &c, &err), INTOMO_OK);
+    CHECK_STATUS(intomo_contour_analyse(&both, NULL, "pause.wav", &c, &err), INTOMO_OK);
     if (c.frame_count) {
       CHECK_NEAR(c.time_s[c.active_first], 0.1, 0.03);
       CHECK_NEAR(c.time_s[c.active_last], second_start + 0.8, 0.03);

@@ -28,9 +28,10 @@ typedef struct intomo_contour_options {
   double max_gap_s;         /* unvoiced gaps up to this long are bridged; a
                                longer one splits the voice into stretches;
                                default 0.30 */
-  int whole_span;           /* 0: the motion follows the longest stretch;
-                               1: the whole span, first to last voiced frame,
-                               every gap bridged */
+  int longest_stretch;      /* 0 (default): the whole utterance, first to
+                               last voiced frame, pauses included;
+                               1: only the longest voiced stretch (voiced
+                               frames joined across gaps up to max_gap_s) */
 } intomo_contour_options;
 
 /* A contour on a fixed hop. Plain data: all arrays have frame_count entries,

@@ -58,11 +58,12 @@ static const char USAGE[] =
     "  --f0-min HZ, --f0-max HZ  pitch search range (default 60 .. 800)\n"
     "  --hop S                frame hop in seconds (default 0.01)\n"
     "  --max-duration S       refuse longer input before reading it (default 600)\n"
-    "  --max-gap S            unvoiced gaps up to S seconds are bridged (default 0.3);\n"
-    "                         a longer pause splits the voice, and the motion follows\n"
-    "                         the longest stretch ...\n"
-    "  --whole-span           ... or, with this, everything from the first to the last\n"
-    "                         voiced frame\n"
+    "  --longest-stretch      follow only the longest voiced stretch (pauses longer\n"
+    "                         than --max-gap split the voice); default: the whole\n"
+    "                         utterance, first to last voiced frame, pauses included\n"
+    "  --max-gap S            with --longest-stretch: unvoiced gaps up to S seconds\n"
+    "                         join a stretch (default 0.3); without it: a pause\n"
+    "                         longer than S is one where the hand slows\n"
     "\n"
     "segment options (fit and segment):\n"
     "  --min-prominence X     a peak must rise X semitones (dB for loudness) above\n"
@@ -218,7 +219,10 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       o->fit.end_condition = INTOMO_END_FREE;
       takes_value = 0;
     } else if (strcmp(arg, "--whole-span") == 0) {
-      o->contour.whole_span = 1;
+      o->contour.longest_stretch = 0; /* the default since the whole utterance is */
+      takes_value = 0;
+    } else if (strcmp(arg, "--longest-stretch") == 0) {
+      o->contour.longest_stretch = 1;
       takes_value = 0;
     } else if (strcmp(arg, "--json") == 0) {
       o->json = 1;
