@@ -93,7 +93,12 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
   status = intomo_clip_key_times(intomo_trajectory_duration_s(trajectory),
                                  options ? options->fps : 0.0, &times, &key_count, err);
   if (status != INTOMO_OK) return status;
-  const size_t via_count = trajectory->knot_count - 2;
+  /* The via-points: the report's knots of that kind, or, for a report
+   * without knot kinds, every interior knot. */
+  const int kinds = report->knots && report->knot_count == trajectory->knot_count;
+  size_t via_count = 0;
+  for (size_t i = 1; i + 1 < trajectory->knot_count; i++)
+    if (!kinds || report->knots[i].kind == INTOMO_KNOT_VIA) via_count++;
   double *positions = malloc(3 * key_count * sizeof(double));
   double *via_times = malloc((via_count + 1) * sizeof(double));
   double *via_positions = malloc(3 * (via_count + 1) * sizeof(double));
@@ -105,9 +110,12 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
       intomo_trajectory_eval(trajectory, times[i], &at);
       memcpy(positions + 3 * i, at.position_m, sizeof at.position_m);
     }
-    for (size_t i = 0; i < via_count; i++) {
-      via_times[i] = trajectory->knots[i + 1].time_s;
-      memcpy(via_positions + 3 * i, trajectory->knots[i + 1].position_m, 3 * sizeof(double));
+    size_t v = 0;
+    for (size_t i = 1; i + 1 < trajectory->knot_count; i++) {
+      if (kinds && report->knots[i].kind != INTOMO_KNOT_VIA) continue;
+      via_times[v] = trajectory->knots[i].time_s;
+      memcpy(via_positions + 3 * v, trajectory->knots[i].position_m, 3 * sizeof(double));
+      v++;
     }
     intomo_arm arm;
     intomo_arm_default(&arm);

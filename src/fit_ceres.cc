@@ -5,8 +5,7 @@
 // Residuals: one per contour sample, sqrt(w) (k P - sqrt(|V|^2 + eps^2)),
 // touching the two knots of its segment; nine per segment for the jerk
 // integral (3-point Gauss-Legendre, exact for the quadratic jerk of a
-// quintic), weighted by jerk_weight h^4 so that the smoothing acts alike on
-// long and short segments. x(t) is linear in the knot states, so every Jacobian is
+// quintic), weighted by the problem's jerk_lambda of each piece. x(t) is linear in the knot states, so every Jacobian is
 // analytic: the coefficients come from intomo_hermite_weights().
 #include <ceres/ceres.h>
 #include <glog/logging.h>
@@ -165,8 +164,13 @@ intomo_status Validate(const intomo_fit_problem* p, const intomo_trajectory* t,
     if (p->weight_s[j] < 0.0)
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: negative sample weight");
   }
+  if (!p->jerk_lambda)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: no jerk weights");
+  for (size_t i = 0; i + 1 < t->knot_count; i++) {
+    if (!(std::isfinite(p->jerk_lambda[i]) && p->jerk_lambda[i] >= 0.0))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: jerk weight out of range");
+  }
   if (!(std::isfinite(p->k_m_per_s) && p->k_m_per_s > 0.0) ||
-      !(std::isfinite(p->jerk_weight) && p->jerk_weight >= 0.0) ||
       !(std::isfinite(p->speed_epsilon_m_per_s) && p->speed_epsilon_m_per_s > 0.0) ||
       p->max_iterations < 1 || !(p->max_solve_time_s > 0.0))
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "fit: solver settings out of range");
@@ -196,12 +200,11 @@ void SolveStage(const intomo_fit_problem* p, const intomo_trajectory* t, double 
                              p->speed_epsilon_m_per_s),
         nullptr, &(*states)[segment * kBlock], &(*states)[(segment + 1) * kBlock], k_value);
   }
-  if (p->jerk_weight > 0.0) {
-    for (size_t i = 0; i + 1 < knot_count; i++) {
-      const double h = t->knots[i + 1].time_s - t->knots[i].time_s;
-      problem.AddResidualBlock(new JerkResidual<D>(h, p->jerk_weight * h * h * h * h), nullptr,
-                               &(*states)[i * kBlock], &(*states)[(i + 1) * kBlock]);
-    }
+  for (size_t i = 0; i + 1 < knot_count; i++) {
+    if (!(p->jerk_lambda[i] > 0.0)) continue;
+    const double h = t->knots[i + 1].time_s - t->knots[i].time_s;
+    problem.AddResidualBlock(new JerkResidual<D>(h, p->jerk_lambda[i]), nullptr,
+                             &(*states)[i * kBlock], &(*states)[(i + 1) * kBlock]);
   }
   for (size_t i = 0; i < knot_count; i++) {
     if (!problem.HasParameterBlock(&(*states)[i * kBlock]))
@@ -261,8 +264,10 @@ constexpr double kPolishFunctionTolerance = 1e-4;
 //  1. along the straight line from start to target, where the speed is the
 //     signed rate ds/dt and the problem is linear least squares;
 //  2. in 3-D with the smoothed |V|, started from stage 1 lifted onto the line
-//     and from the true start velocity. On a straight reach stage 2 only
-//     confirms stage 1; a sideways start velocity bends the path here.
+//     and from the true start velocity. A sideways start velocity bends the
+//     path here. With a start velocity along the line (line_only) stage 2 is
+//     skipped: the reach stays on the line, and all stage 2 could add is a
+//     sideways sway that buys speed without distance.
 intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
                     intomo_fit_solution* solution, intomo_error* err) {
   const size_t knot_count = t->knot_count;
@@ -322,17 +327,20 @@ intomo_status Solve(const intomo_fit_problem* p, intomo_trajectory* t,
   }
   const double spent_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  ceres::Solver::Summary summary;
-  SolveStage<3>(p, t, std::max(1e-3, p->max_solve_time_s - spent_s), kPolishFunctionTolerance,
-                &states, &k_value, &summary);
+  ceres::Solver::Summary polish_summary;
+  if (!p->line_only)
+    SolveStage<3>(p, t, std::max(1e-3, p->max_solve_time_s - spent_s), kPolishFunctionTolerance,
+                  &states, &k_value, &polish_summary);
+  const ceres::Solver::Summary& summary = p->line_only ? line_summary : polish_summary;
   if (p->solver_log) {
     std::fprintf(stderr, "Ceres, along the line: %s\n", line_summary.BriefReport().c_str());
-    std::fprintf(stderr, "Ceres, in 3-D: %s\n", summary.BriefReport().c_str());
+    if (!p->line_only)
+      std::fprintf(stderr, "Ceres, in 3-D: %s\n", polish_summary.BriefReport().c_str());
   }
   const auto finished = std::chrono::steady_clock::now();
 
   solution->k_m_per_s = k_value;
-  solution->iterations = Iterations(line_summary) + Iterations(summary);
+  solution->iterations = Iterations(line_summary) + (p->line_only ? 0 : Iterations(summary));
   solution->solve_time_s = std::chrono::duration<double>(finished - started).count();
   solution->converged = summary.termination_type == ceres::CONVERGENCE;
   std::snprintf(solution->termination, sizeof solution->termination, "%s: %s",

@@ -20,8 +20,11 @@ typedef struct intomo_fit_problem {
   double k_m_per_s;         /* speed per unit P (start value when k_free) */
   int k_free;               /* 1: k is a parameter */
   int end_free;             /* 1: last knot's velocity and acceleration free */
-  double jerk_weight;       /* dimensionless; segment i's jerk integral is
-                               weighted by jerk_weight * h_i^4 */
+  const double *jerk_lambda; /* knot_count - 1 weights (s^4, >= 0): piece i's
+                               jerk integral is weighted by jerk_lambda[i] */
+  int line_only;            /* 1: solve along the straight line only (the
+                               start velocity is along it): the 3-D stage
+                               would only confirm it */
   double speed_epsilon_m_per_s;
   int max_iterations;
   double max_solve_time_s;

@@ -254,10 +254,25 @@ static void draw_header(intomo_text *b, const intomo_trajectory *t, const intomo
   intomo_text_append(b, ", %zu segment%s</text>\n", segments, segments == 1 ? "" : "s");
 }
 
-/* The legend: one row, right-aligned on the subtitle's line. */
-static void draw_legend(intomo_text *b) {
+/* What knot k of t is: the report's kinds when it has them for this
+ * trajectory, else the start, via-points and the end. */
+static intomo_knot_kind knot_kind(const intomo_fit_report *r, const intomo_trajectory *t,
+                                  size_t k) {
+  if (r->knots && r->knot_count == t->knot_count) return r->knots[k].kind;
+  return k == 0 ? INTOMO_KNOT_START : k + 1 == t->knot_count ? INTOMO_KNOT_END : INTOMO_KNOT_VIA;
+}
+
+static int has_shape_knots(const intomo_fit_report *r, const intomo_trajectory *t) {
+  for (size_t k = 0; k < t->knot_count; k++)
+    if (knot_kind(r, t, k) == INTOMO_KNOT_SHAPE) return 1;
+  return 0;
+}
+
+/* The legend: one row, right-aligned on the subtitle's line (the shape-knot
+ * entry only when there are shape knots). */
+static void draw_legend(intomo_text *b, int shape_knots) {
   const double y = 44.0;
-  double x = 444.0;
+  double x = shape_knots ? 352.0 : 444.0;
   intomo_text_append(b, "<g class=\"legend\" font-size=\"12\" fill=\"%s\">\n", COLOR_TEXT);
   intomo_text_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                 "stroke-width=\"2.5\" stroke-dasharray=\"7 4\"/>", x, y, x + 26.0, y,
@@ -277,6 +292,12 @@ static void draw_legend(intomo_text *b) {
                 "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>", x + 6.0, y - 7.0, x + 6.0,
              y + 6.0, COLOR_VIA);
   intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\">via-point</text>\n", x + 14.0, y + 4.0);
+  if (shape_knots) {
+    x += 80.0;
+    intomo_text_append(b, "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+                  "stroke-width=\"1.5\"/>", x + 6.0, y - 4.0, x + 6.0, y + 6.0, COLOR_VIA);
+    intomo_text_append(b, "<text x=\"%.2f\" y=\"%.2f\">shape knot</text>\n", x + 14.0, y + 4.0);
+  }
   intomo_text_append(b, "</g>\n");
 }
 
@@ -320,13 +341,40 @@ static void draw_axes(intomo_text *b, const plot_axes *a) {
   intomo_text_append(b, "</g>\n");
 }
 
+/* The lead-in and lead-out, where the voice is silent and the hand's speed
+ * free: shaded, with a thin line at the voiced onset and offset. */
+static void draw_leads(intomo_text *b, const plot_axes *a, const intomo_trajectory *t,
+                       const intomo_fit_report *r) {
+  for (size_t k = 1; k + 1 < t->knot_count; k++) {
+    const intomo_knot_kind kind = knot_kind(r, t, k);
+    if (kind != INTOMO_KNOT_ONSET && kind != INTOMO_KNOT_OFFSET) continue;
+    const double x = axis_x(a, t->knots[k].time_s);
+    const double from = kind == INTOMO_KNOT_ONSET ? AREA_LEFT : x;
+    const double to = kind == INTOMO_KNOT_ONSET ? x : AREA_RIGHT;
+    intomo_text_append(b, "<g class=\"lead\"><title>%s %.3f s: the voice %s here</title>"
+                  "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"#f2f2f2\"/>"
+                  "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+                  "stroke-width=\"1\"/></g>\n",
+               kind == INTOMO_KNOT_ONSET ? "lead-in, to" : "lead-out, from", t->knots[k].time_s,
+               kind == INTOMO_KNOT_ONSET ? "begins" : "ends", from, a->top, to - from,
+               a->bottom - a->top, x, a->top, x, a->bottom, COLOR_GRID);
+  }
+}
+
 /* Each via-point: a dashed vertical line, labelled with its time above the
  * plot area unless the previous label is too close (the time is then in the
- * line's tooltip only). */
-static void draw_vias(intomo_text *b, const plot_axes *a, const intomo_trajectory *t) {
+ * line's tooltip only). Each shape knot: a short tick on the time axis. */
+static void draw_vias(intomo_text *b, const plot_axes *a, const intomo_trajectory *t,
+                      const intomo_fit_report *r) {
   double last_label_x = -INFINITY;
   for (size_t k = 1; k + 1 < t->knot_count; k++) {
     double time_s = t->knots[k].time_s, x = axis_x(a, time_s);
+    const intomo_knot_kind kind = knot_kind(r, t, k);
+    if (kind == INTOMO_KNOT_SHAPE)
+      intomo_text_append(b, "<line class=\"shape-knot\" x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" "
+                    "y2=\"%.2f\" stroke=\"%s\" stroke-width=\"1.5\"><title>shape knot at %.3f s"
+                    "</title></line>\n", x, a->bottom - 7.0, x, a->bottom, COLOR_VIA, time_s);
+    if (kind != INTOMO_KNOT_VIA) continue;
     intomo_text_append(b, "<g class=\"via\"><title>via-point at %.3f s</title>"
                   "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
                   "stroke-width=\"1.2\" stroke-dasharray=\"4 3\"/>",
@@ -390,7 +438,7 @@ typedef struct path_view {
 } path_view;
 
 static void draw_path_view(intomo_text *b, const path_view *v, const intomo_trajectory *t,
-                           const double *times, size_t count) {
+                           const intomo_fit_report *r, const double *times, size_t count) {
   double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
   for (size_t i = 0; i < count; i++) {
     intomo_trajectory_sample at;
@@ -434,10 +482,13 @@ static void draw_path_view(intomo_text *b, const path_view *v, const intomo_traj
   intomo_text_append(b, "\"/>\n");
   for (size_t k = 0; k < t->knot_count; k++) {
     const double *p = t->knots[k].position_m;
+    const intomo_knot_kind kind = knot_kind(r, t, k);
+    const int end = k == 0 || k + 1 == t->knot_count;
+    if (!end && kind != INTOMO_KNOT_VIA) continue; /* shape knots and leads: ticks above */
     const char *color = k == 0 ? "#3fa34d" : k + 1 == t->knot_count ? COLOR_TEXT : COLOR_VIA;
     intomo_text_append(b, "<circle class=\"%s\" cx=\"%.2f\" cy=\"%.2f\" r=\"%.1f\" fill=\"%s\"/>\n",
                k == 0 ? "start" : k + 1 == t->knot_count ? "target" : "via-point",
-               VIEW_X(v->across_sign * p[v->across]), VIEW_Y(p[v->up]), k == 0 || k + 1 == t->knot_count ? 4.5 : 3.0,
+               VIEW_X(v->across_sign * p[v->across]), VIEW_Y(p[v->up]), end ? 4.5 : 3.0,
                color);
   }
 #undef VIEW_X
@@ -489,9 +540,10 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
   intomo_text b = {0};
   svg_open(&b, CANVAS_HEIGHT + VIEWS_HEIGHT, title ? title : "intomo fit");
   draw_header(&b, trajectory, report, title);
-  draw_legend(&b);
+  draw_legend(&b, has_shape_knots(report, trajectory));
+  draw_leads(&b, &axes, trajectory, report);
   draw_axes(&b, &axes);
-  draw_vias(&b, &axes, trajectory);
+  draw_vias(&b, &axes, trajectory, report);
   draw_target(&b, &axes, contour, report);
   draw_hand(&b, &axes, times, speeds, count);
   draw_peaks(&b, &axes, contour, report, segmentation);
@@ -504,8 +556,8 @@ intomo_status intomo_plot_fit_svg(const intomo_trajectory *trajectory,
   const path_view side = {2, 1, 1.0, AREA_RIGHT - half, AREA_RIGHT, "view-side",
                           "the path seen from the right", "forward (+z) \xE2\x86\x92",
                           "up (+y) \xE2\x86\x91"};
-  draw_path_view(&b, &above, trajectory, times, count);
-  draw_path_view(&b, &side, trajectory, times, count);
+  draw_path_view(&b, &above, trajectory, report, times, count);
+  draw_path_view(&b, &side, trajectory, report, times, count);
   intomo_text_append(&b, "</svg>\n");
   free(times);
   free(speeds);

@@ -202,6 +202,23 @@ static const char *k_mode_name(intomo_k_mode m) {
   return NULL;
 }
 
+static const char *knot_mode_name(intomo_knot_mode m) {
+  switch (m) {
+    case INTOMO_KNOTS_AUTO: return "auto";
+    case INTOMO_KNOTS_NONE: return "none";
+    case INTOMO_KNOTS_COUNT: return "count";
+  }
+  return NULL;
+}
+
+static const char *lead_mode_name(intomo_lead_mode m) {
+  switch (m) {
+    case INTOMO_LEAD_AUTO: return "auto";
+    case INTOMO_LEAD_FIXED: return "fixed";
+  }
+  return NULL;
+}
+
 static const char *feature_name(intomo_feature f) {
   switch (f) {
     case INTOMO_FEATURE_PITCH: return "pitch";
@@ -258,8 +275,17 @@ static void write_options(json_writer *w, const intomo_report_context *c,
     json_exact(w, "k_value", fit.k_value);
   else
     json_null(w, "k_value");
-  json_exact(w, "duration_s", or_default(fit.duration_s, r->duration_s));
+  json_exact(w, "duration_s",
+             or_default(fit.duration_s, r->duration_s - r->lead_in_s - r->lead_out_s));
   json_exact(w, "jerk_weight", fit.jerk_weight);
+  json_string(w, "knots", knot_mode_name(fit.knots));
+  if (fit.knots == INTOMO_KNOTS_COUNT)
+    json_integer(w, "knots_per_segment", fit.knots_per_segment);
+  else
+    json_null(w, "knots_per_segment");
+  json_exact(w, "knot_spacing_s", fit.knot_spacing_s);
+  json_string(w, "lead", lead_mode_name(fit.lead));
+  json_exact(w, "max_lead_s", fit.max_lead_s);
   json_exact(w, "speed_epsilon_m_per_s",
              fit.speed_epsilon_m_per_s);
   json_integer(w, "max_iterations",
@@ -290,7 +316,11 @@ static void write_options(json_writer *w, const intomo_report_context *c,
 static void write_fit(json_writer *w, const intomo_fit_report *r) {
   json_open(w, "fit", '{', 0);
   json_integer(w, "segment_count", (long long)r->segment_count);
+  json_integer(w, "knot_count", (long long)r->knot_count);
+  json_integer(w, "shape_knot_count", (long long)r->shape_knot_count);
   json_exact(w, "duration_s", r->duration_s);
+  json_exact(w, "lead_in_s", r->lead_in_s);
+  json_exact(w, "lead_out_s", r->lead_out_s);
   json_exact(w, "active_start_s", r->active_start_s);
   json_exact(w, "audio_per_motion_s", r->audio_per_motion_s);
   json_number(w, "k_m_per_s", r->k_m_per_s);
@@ -303,6 +333,8 @@ static void write_fit(json_writer *w, const intomo_fit_report *r) {
   json_number(w, "peak_speed_time_s", r->peak_speed_time_s);
   json_number(w, "peak_target_time_s", r->peak_target_time_s);
   json_number(w, "peak_jerk_m_per_s3", r->peak_jerk_m_per_s3);
+  json_number(w, "jerk_integral_m2_per_s5", r->jerk_integral_m2_per_s5);
+  json_number(w, "dimensionless_jerk", r->dimensionless_jerk);
   json_integer(w, "iterations", r->iterations);
   json_number(w, "solve_time_s", r->solve_time_s);
   json_bool(w, "converged", r->converged);
@@ -329,13 +361,31 @@ static void write_segments(json_writer *w, const intomo_fit_report *r) {
   json_close(w, ']');
 }
 
+/* The via-points as given to the fit (seconds from the voiced onset), in
+ * motion time (after the lead-in) and audio time. */
 static void write_via_points(json_writer *w, const intomo_fit_report *r,
                              const double *via_time_s, size_t via_count) {
   json_open(w, "via_points", '[', 0);
   for (size_t i = 0; i < via_count; i++) {
+    const double time_s = r->lead_in_s + via_time_s[i];
     json_open(w, NULL, '{', 1);
-    json_exact(w, "time_s", via_time_s[i]);
-    json_number(w, "audio_time_s", r->active_start_s + via_time_s[i] * r->audio_per_motion_s);
+    json_number(w, "time_s", time_s);
+    json_number(w, "audio_time_s", r->active_start_s + time_s * r->audio_per_motion_s);
+    json_close(w, '}');
+  }
+  json_close(w, ']');
+}
+
+/* Every knot of the trajectory: its motion and audio time and its kind
+ * (start, onset, via, shape, offset, end). */
+static void write_knots(json_writer *w, const intomo_fit_report *r) {
+  json_open(w, "knots", '[', 0);
+  for (size_t i = 0; r->knots && i < r->knot_count; i++) {
+    json_open(w, NULL, '{', 1);
+    json_number(w, "time_s", r->knots[i].time_s);
+    json_number(w, "audio_time_s", r->active_start_s + r->knots[i].time_s * r->audio_per_motion_s);
+    json_string(w, "kind", intomo_knot_kind_name(r->knots[i].kind));
+    json_bool(w, "via_point", r->knots[i].kind == INTOMO_KNOT_VIA);
     json_close(w, '}');
   }
   json_close(w, ']');
@@ -380,6 +430,14 @@ intomo_status intomo_report_json(const intomo_fit_report *report,
   memset(json, 0, sizeof *json);
   if (!report)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: no fit report given");
+  if (report->knot_count > 0 && !report->knots)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "report: %zu knots but no knot array", report->knot_count);
+  for (size_t i = 0; report->knots && i < report->knot_count; i++) {
+    if (!intomo_knot_kind_name(report->knots[i].kind))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: knot %zu has kind %d",
+                              i, (int)report->knots[i].kind);
+  }
   if (via_count > 0 && !via_time_s)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "report: %zu via-points but no via-point times", via_count);
@@ -395,6 +453,11 @@ intomo_status intomo_report_json(const intomo_fit_report *report,
     if (!k_mode_name(context->fit_options->k_mode))
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "report: unknown k mode %d",
                               (int)context->fit_options->k_mode);
+    if (!knot_mode_name(context->fit_options->knots) ||
+        !lead_mode_name(context->fit_options->lead))
+      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                              "report: unknown knot mode %d or lead mode %d",
+                              (int)context->fit_options->knots, (int)context->fit_options->lead);
   }
   if (context && context->contour_options &&
       !feature_name(context->contour_options->feature))
@@ -409,6 +472,7 @@ intomo_status intomo_report_json(const intomo_fit_report *report,
   write_fit(&w, report);
   write_segments(&w, report);
   write_via_points(&w, report, via_time_s, via_count);
+  write_knots(&w, report);
   if (segmentation) {
     json_number(&w, "prominence_threshold", segmentation->threshold);
     write_peaks_and_valleys(&w, segmentation, report);

@@ -120,14 +120,30 @@ for pair in one-accent:1 two-accents:2 three-accents:3 five-accents:5 hum:1 low-
   bumps=$(count_bumps "$work/m.csv")
   [ "$bumps" = "$accents" ] && ok || bad "$name: $bumps speed bumps, expected $accents"
 done
-# --segments 1 is the paper's single segment; --segments 2 on three accents keeps two.
+# --segments 1 --knots none is the paper's single segment: one bump; with
+# shape knots (the default) one segment still follows all three accents.
+"$cli" fit "$src/samples/three-accents.wav" -o "$work/s1.glb" --csv "$work/s1.csv" --segments 1 --knots none -q && ok || bad "--segments 1 --knots none"
+[ "$(count_bumps "$work/s1.csv")" = 1 ] && ok || bad "--segments 1 --knots none gave $(count_bumps "$work/s1.csv") bumps"
 "$cli" fit "$src/samples/three-accents.wav" -o "$work/s1.glb" --csv "$work/s1.csv" --segments 1 -q && ok || bad "--segments 1"
-[ "$(count_bumps "$work/s1.csv")" = 1 ] && ok || bad "--segments 1 gave $(count_bumps "$work/s1.csv") bumps"
+[ "$(count_bumps "$work/s1.csv")" = 3 ] && ok || bad "--segments 1 with shape knots gave $(count_bumps "$work/s1.csv") bumps"
+# --segments 2 on three accents keeps two.
 "$cli" fit "$src/samples/three-accents.wav" -o "$work/s2.glb" --report "$work/s2.json" --segments 2 -q && ok || bad "--segments 2"
 grep -q '"segments": "count"' "$work/s2.json" && ok || bad "--segments 2 mode not in the report"
 # Via-points by hand.
-"$cli" fit "$wav" -o "$work/v.glb" --csv "$work/v.csv" --via 0.3,0.6 > "$work/v.out" && ok || bad "--via 0.3,0.6"
+"$cli" fit "$wav" -o "$work/v.glb" --csv "$work/v.csv" --via 0.3,0.6 --lead 0 > "$work/v.out" && ok || bad "--via 0.3,0.6"
 grep -q "via-points at 0.300, 0.600 s" "$work/v.out" && ok || bad "--via summary: $(cat "$work/v.out")"
+# Via-points count from the voiced onset: a lead-in comes before them, and
+# the summary gives them in motion time.
+"$cli" fit "$wav" -o "$work/v.glb" --via 0.3,0.6 --lead 0.2,0 > "$work/v.out" &&
+  grep -q "via-points at 0.500, 0.800 s" "$work/v.out" &&
+  grep -q "^the hand moves 0.20 s before the voice begins and 0.00 s after it ends$" "$work/v.out" &&
+  ok || bad "--via with --lead: $(cat "$work/v.out")"
+# --knots and --lead refuse what they cannot use.
+for bad_value in "--knots 0" "--knots many" "--knots 1.5" "--lead -1" "--lead 1,2,3" "--lead x" "--knot-spacing 0"; do
+  "$cli" fit "$wav" -o "$work/bad.glb" $bad_value 2> "$work/bad.err" && bad "$bad_value accepted" ||
+    { [ "$(wc -l < "$work/bad.err")" = 1 ] && grep -q "^intomo: ${bad_value%% *} " "$work/bad.err" && [ ! -e "$work/bad.glb" ] && ok ||
+      bad "$bad_value: $(cat "$work/bad.err")"; }
+done
 # k: fixed and free.
 "$cli" fit "$wav" -o "$work/k.glb" --report "$work/k.json" --k 0.05 -q && ok || bad "--k 0.05"
 grep -q '"k_m_per_s": 0.05,' "$work/k.json" && ok || bad "--k 0.05 not used: $(grep k_m_per_s "$work/k.json")"
@@ -157,15 +173,24 @@ node -e 'const j = JSON.parse(require("fs").readFileSync(process.argv[1]));
 # and the hand starts at rest (a start velocity along the reach can follow).
 if command -v sox > /dev/null; then
   sox -n "$work/rise.wav" synth 1.0 sine 150-300 vol 0.5 && sox -n "$work/fall.wav" synth 1.0 sine 300-150 vol 0.5
-  "$cli" fit "$work/rise.wav" -o "$work/h.glb" > "$work/h.out" &&
+  # One quintic (--knots none, no lead): a voice high at an end where the
+  # hand must rest cannot be followed, and the summary says why. With the
+  # defaults (shape knots, a lead-in or lead-out) the same glides fit.
+  for glide in rise fall; do
+    "$cli" fit "$work/$glide.wav" -o "$work/h.glb" --report "$work/h.json" > "$work/h.out" &&
+      ! grep -q "^note:" "$work/h.out" &&
+      awk '/"r_squared"/ { gsub(/[^0-9.]/, ""); exit !($0 >= 0.95) }' "$work/h.json" &&
+      ok || bad "$glide glide with the defaults: $(cat "$work/h.out")"
+  done
+  "$cli" fit "$work/rise.wav" -o "$work/h.glb" --knots none > "$work/h.out" &&
     grep -q "^note: the voice ends at 100% of its peak pitch but the hand comes to rest; .*--free-end$" "$work/h.out" &&
     ! grep -q "starts at" "$work/h.out" && ok || bad "rising glide, no end note: $(cat "$work/h.out")"
-  "$cli" fit "$work/rise.wav" -o "$work/h.glb" --free-end > "$work/h.out" && ! grep -q "^note:" "$work/h.out" &&
+  "$cli" fit "$work/rise.wav" -o "$work/h.glb" --knots none --free-end > "$work/h.out" && ! grep -q "^note:" "$work/h.out" &&
     ok || bad "rising glide with --free-end still noted: $(cat "$work/h.out")"
-  "$cli" fit "$work/fall.wav" -o "$work/h.glb" > "$work/h.out" &&
+  "$cli" fit "$work/fall.wav" -o "$work/h.glb" --knots none > "$work/h.out" &&
     grep -q "^note: the voice starts at 100% of its peak pitch but the hand starts at rest; .*--start-velocity$" "$work/h.out" &&
     ! grep -q "ends at" "$work/h.out" && ok || bad "falling glide, no start note: $(cat "$work/h.out")"
-  "$cli" fit "$work/fall.wav" -o "$work/h.glb" --free-end --start-velocity 0,0.114,0.569 > "$work/h.out" &&
+  "$cli" fit "$work/fall.wav" -o "$work/h.glb" --knots none --free-end --start-velocity 0,0.114,0.569 > "$work/h.out" &&
     ! grep -q "^note:" "$work/h.out" && ok || bad "falling glide with a start velocity still noted: $(cat "$work/h.out")"
   # A stereo take with one channel phase-inverted: the average cancels, the
   # louder channel is used alone, and the summary says so.

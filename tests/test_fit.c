@@ -88,7 +88,8 @@ static void test_free_end(void) {
   intomo_contour_destroy(&c);
 }
 
-/* Two submovements joined at a via-point in the valley between them. */
+/* Two submovements joined at a via-point in the valley between them, one
+ * quintic each (--knots none). */
 static void test_two_segments(void) {
   enum { N = 161 };
   double feature[N];
@@ -103,13 +104,17 @@ static void test_two_segments(void) {
   intomo_trajectory t, again;
   intomo_fit_report r, r_again;
   const double via[1] = {0.6};
-  CHECK_STATUS(intomo_fit(&c, &e, via, 1, NULL, &t, &r, NULL), INTOMO_OK);
+  intomo_fit_options none = {0};
+  none.knots = INTOMO_KNOTS_NONE;
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, &none, &t, &r, NULL), INTOMO_OK);
   CHECK(r.segment_count == 2 && t.knot_count == 3);
+  CHECK(r.knot_count == 3 && r.knots && r.knots[1].kind == INTOMO_KNOT_VIA);
+  CHECK(r.lead_in_s == 0.0 && r.lead_out_s == 0.0 && r.shape_knot_count == 0);
   CHECK(r.r_squared >= 0.99);
   CHECK(r.end_point_error_m <= 1e-9);
   CHECK_NEAR(t.knots[1].time_s, 0.6, 0.0);
   /* Deterministic: the same input gives the same knots, bit for bit. */
-  CHECK_STATUS(intomo_fit(&c, &e, via, 1, NULL, &again, &r_again, NULL), INTOMO_OK);
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, &none, &again, &r_again, NULL), INTOMO_OK);
   CHECK(memcmp(t.knots, again.knots, t.knot_count * sizeof *t.knots) == 0);
   CHECK(r.segments != NULL && r.segments[1].start_s == 0.6);
   intomo_fit_report_destroy(&r);
@@ -218,26 +223,37 @@ static void test_chains(void) {
         worst_via = fmax(worst_via, fabs(via[i] - truth.knots[i + 1].time_s));
       intomo_fit_endpoints e;
       intomo_fit_endpoints_default(&e);
-      intomo_trajectory t;
-      intomo_fit_report r;
-      CHECK_STATUS(intomo_fit(&c, &e, via, s.valley_count, NULL, &t, &r, NULL), INTOMO_OK);
-      /* R^2 of the fitted speed against the true speed. */
-      double mean = 0.0, residual = 0.0, total = 0.0;
-      for (size_t j = 0; j < n; j++) mean += chain_speed_at(&truth, j * HOP_S) / (double)n;
-      for (size_t j = 0; j < n; j++) {
-        double want = chain_speed_at(&truth, j * HOP_S), got = chain_speed_at(&t, j * HOP_S);
-        residual += (want - got) * (want - got);
-        total += (want - mean) * (want - mean);
+      /* The chain's own model (one quintic per segment), then shape knots
+       * (the default), which must follow it almost as well. */
+      for (int mode = 0; mode < 2; mode++) {
+        intomo_fit_options o = {0};
+        o.knots = mode == 0 ? INTOMO_KNOTS_NONE : INTOMO_KNOTS_AUTO;
+        const double bar = mode == 0 ? 0.99 : 0.97;
+        intomo_trajectory t;
+        intomo_fit_report r;
+        CHECK_STATUS(intomo_fit(&c, &e, via, s.valley_count, &o, &t, &r, NULL), INTOMO_OK);
+        /* R^2 of the fitted speed against the true speed, at the same
+         * instant of the voice (after any lead-in). */
+        double mean = 0.0, residual = 0.0, total = 0.0;
+        for (size_t j = 0; j < n; j++) mean += chain_speed_at(&truth, j * HOP_S) / (double)n;
+        for (size_t j = 0; j < n; j++) {
+          double want = chain_speed_at(&truth, j * HOP_S);
+          double got = chain_speed_at(&t, r.lead_in_s + j * HOP_S);
+          residual += (want - got) * (want - got);
+          total += (want - mean) * (want - mean);
+        }
+        double r_squared = 1.0 - residual / total;
+        if (r_squared < bar || worst_via > 0.02 || s.valley_count != m - 1)
+          fprintf(stderr, "chain of %zu (seed %u), knots %s: %zu valleys, worst via error %.3f s, "
+                  "R^2 %.4f\n", m, seed, mode ? "auto" : "none", s.valley_count, worst_via,
+                  r_squared);
+        CHECK(worst_via <= 0.02);
+        CHECK(r_squared >= bar);
+        CHECK(r.end_point_error_m <= 1e-9);
+        CHECK(r.segment_count == m && r.via_count == m - 1);
+        intomo_fit_report_destroy(&r);
+        intomo_trajectory_destroy(&t);
       }
-      double r_squared = 1.0 - residual / total;
-      if (r_squared < 0.99 || worst_via > 0.02 || s.valley_count != m - 1)
-        fprintf(stderr, "chain of %zu (seed %u): %zu valleys, worst via error %.3f s, R^2 %.4f\n",
-                m, seed, s.valley_count, worst_via, r_squared);
-      CHECK(worst_via <= 0.02);
-      CHECK(r_squared >= 0.99);
-      CHECK(r.end_point_error_m <= 1e-9);
-      intomo_fit_report_destroy(&r);
-      intomo_trajectory_destroy(&t);
       intomo_segmentation_destroy(&s);
       intomo_contour_destroy(&c);
       intomo_trajectory_destroy(&truth);

@@ -184,6 +184,7 @@ static long array_length(const char *json, const char *key) {
 
 typedef struct fixture {
   intomo_fit_segment segments[2];
+  intomo_fit_knot knots[4];
   intomo_fit_report report;
   intomo_peak peaks[3];
   intomo_valley valleys[2];
@@ -203,6 +204,15 @@ static void fixture_init(fixture *f) {
   intomo_fit_report *r = &f->report;
   r->segment_count = 2;
   r->segments = f->segments;
+  f->knots[0] = (intomo_fit_knot){0.0, INTOMO_KNOT_START};
+  f->knots[1] = (intomo_fit_knot){0.25, INTOMO_KNOT_SHAPE};
+  f->knots[2] = (intomo_fit_knot){0.5, INTOMO_KNOT_VIA};
+  f->knots[3] = (intomo_fit_knot){1.2, INTOMO_KNOT_END};
+  r->knot_count = 4;
+  r->knots = f->knots;
+  r->via_count = 1;
+  r->shape_knot_count = 1;
+  r->dimensionless_jerk = 2500.0;
   r->duration_s = 1.2;
   r->active_start_s = 0.1;
   r->audio_per_motion_s = 1.0;
@@ -314,6 +324,13 @@ static void test_full_report(const fixture *f) {
                     "\"peak_speed_m_per_s\": 0.52}");
   CHECK(array_length(s, "via_points") == 1);
   CHECK_CONTAINS(s, "{\"time_s\": 0.5, \"audio_time_s\": 0.6}");
+  CHECK(array_length(s, "knots") == 4);
+  CHECK_CONTAINS(s, "{\"time_s\": 0, \"audio_time_s\": 0.1, \"kind\": \"start\", \"via_point\": false}");
+  CHECK_CONTAINS(s, "{\"time_s\": 0.25, \"audio_time_s\": 0.35, \"kind\": \"shape\", \"via_point\": false}");
+  CHECK_CONTAINS(s, "{\"time_s\": 0.5, \"audio_time_s\": 0.6, \"kind\": \"via\", \"via_point\": true}");
+  CHECK_CONTAINS(s, "{\"time_s\": 1.2, \"audio_time_s\": 1.3, \"kind\": \"end\", \"via_point\": false}");
+  CHECK_CONTAINS(s, "\"knot_count\": 4,\n    \"shape_knot_count\": 1,");
+  CHECK_CONTAINS(s, "\"dimensionless_jerk\": 2500,");
   CHECK(array_length(s, "peaks") == 2);
   CHECK(array_length(s, "valleys") == 1);
   CHECK_CONTAINS(s, "\"prominence_threshold\": 1.25,");
@@ -338,6 +355,8 @@ static void test_defaults(const fixture *f) {
   context.input_name = "take.wav";
   intomo_fit_report report = f->report;
   report.segments = NULL; /* segment_count 2 but no entries: an empty array */
+  report.knots = NULL;
+  report.knot_count = 0;
   intomo_bytes json = {0};
   CHECK_STATUS(intomo_report_json(&report, NULL, NULL, 0, &context, &json, NULL), INTOMO_OK);
   CHECK(json_valid(&json));
@@ -349,7 +368,11 @@ static void test_defaults(const fixture *f) {
   CHECK_CONTAINS(s, "\"end_condition\": \"rest\"");
   CHECK_CONTAINS(s, "\"k_mode\": \"area\"");
   CHECK_CONTAINS(s, "\"k_value\": null,");
-  CHECK_CONTAINS(s, "\"duration_s\": 1.2,\n    \"jerk_weight\": 1e-05,");
+  CHECK_CONTAINS(s, "\"duration_s\": 1.2,\n    \"jerk_weight\": 1e-06,");
+  CHECK_CONTAINS(s, "\"knots\": \"auto\",");
+  CHECK_CONTAINS(s, "\"knot_spacing_s\": 0.08,");
+  CHECK_CONTAINS(s, "\"lead\": \"auto\",");
+  CHECK_CONTAINS(s, "\"max_lead_s\": 0.3,");
   CHECK_CONTAINS(s, "\"speed_epsilon_m_per_s\": 0.0001,");
   CHECK_CONTAINS(s, "\"max_iterations\": 200,");
   CHECK_CONTAINS(s, "\"max_solve_time_s\": 10,");
@@ -377,7 +400,8 @@ static void test_defaults(const fixture *f) {
   CHECK_CONTAINS(s, "\"min_segment_s\": 0.1\n");
   CHECK_CONTAINS(s, "\"segments\": [],");
   CHECK(array_length(s, "segments") == 0);
-  CHECK_CONTAINS(s, "\"via_points\": []\n}\n");
+  CHECK_CONTAINS(s, "\"via_points\": [],");
+  CHECK_CONTAINS(s, "\"knots\": []\n}\n");
   CHECK(s && strstr(s, "\"peaks\"") == NULL && strstr(s, "\"valleys\"") == NULL);
   free(s);
   intomo_bytes_destroy(&json);

@@ -31,9 +31,11 @@ typedef struct intomo_report_context {
 
 /* The fit report as a JSON object: intomo version, input, options, every
  * number of *report with its unit in the key (r_squared, rms_m_per_s,
- * end_point_error_m, ...), the per-segment peak times and errors, the
- * via-point times (motion and audio time) and, if given, the peaks and
- * valleys. Non-finite numbers are written as null. UTF-8, ends in a newline.
+ * end_point_error_m, dimensionless_jerk, ...), the per-segment peak times and
+ * errors, the via-point times (via_time_s as given to intomo_fit, counted from
+ * the voiced onset; written in motion time, after the lead-in, and audio
+ * time), every knot with its kind (report->knots) and, if given, the peaks
+ * and valleys. Non-finite numbers are written as null. UTF-8, ends in a newline.
  * The caller owns *json (intomo_bytes_destroy). */
 intomo_status intomo_report_json(const intomo_fit_report *report,
                                  const intomo_segmentation *segmentation,

@@ -31,7 +31,19 @@ static const char USAGE[] =
     "                         peaks and via-points marked\n"
     "  --segments auto|N      auto (default): one segment per accent (pitch peak);\n"
     "                         N: the N most prominent peaks; 1 is the paper's model\n"
-    "  --via T1,T2,...        via-point times by hand, seconds of motion time\n"
+    "  --via T1,T2,...        via-point times by hand, motion seconds from the voiced\n"
+    "                         onset (the lead-in, if any, comes before them)\n"
+    "  --knots auto|none|N    knots inside each segment: auto (default) a shape knot\n"
+    "                         every --knot-spacing, smoothed by the jerk weight, so\n"
+    "                         the hand follows the shape of each accent; none: one\n"
+    "                         quintic per segment (with --segments 1 the paper's\n"
+    "                         model); N: N evenly spaced in every segment\n"
+    "  --knot-spacing S       at most S motion seconds between knots (default 0.08)\n"
+    "  --lead auto|S|S1,S2    lead-in and lead-out, motion seconds: the hand starts\n"
+    "                         moving before a voice that begins high and comes to rest\n"
+    "                         after one that ends high (auto, default: up to 0.3 s, as\n"
+    "                         high as the voice starts or ends; none with --knots\n"
+    "                         none); S both, S1,S2 each; 0 none\n"
     "  --k area|free|VALUE    speed scale: area (default) makes the area under k*P\n"
     "                         the straight distance; free fits it; VALUE in m/s\n"
     "  --start X,Y,Z          where the hand starts, metres (default -0.2,0.76,0.25)\n"
@@ -46,11 +58,14 @@ static const char USAGE[] =
     "  --shoulder X,Y,Z       the right shoulder joint (default -0.19,1.02,0.05)\n"
     "  --upper-arm M, --forearm M  segment lengths (default 0.31 and 0.27 m); a path\n"
     "                         beyond the arm's reach is an error\n"
-    "  --jerk-weight W        smoothness: each segment's jerk integral is weighted\n"
-    "                         by W * h^4, h the segment's duration (default 1e-5)\n"
+    "  --jerk-weight W        smoothness: with shape knots the jerk integral is\n"
+    "                         weighted by W s^4, a time scale of W^(1/4) s (default\n"
+    "                         1e-6); with --knots none each segment's by W * h^4, h\n"
+    "                         its duration (default 1e-5)\n"
     "  -q, --quiet            print nothing but errors\n"
-    "  -v, --verbose          also print how long each stage took, and Ceres's\n"
-    "                         reports on standard error\n"
+    "  -v, --verbose          also print the knots, the leads, the motion's\n"
+    "                         dimensionless jerk, how long each stage took, and\n"
+    "                         Ceres's reports on standard error\n"
     "\n"
     "analysis options (fit and contour):\n"
     "  --feature pitch|loudness  what drives the speed (default pitch: semitones\n"
@@ -175,7 +190,8 @@ static int is_value_option(const char *arg) {
       "--start-velocity", "--feature", "--duration", "--fps", "--jerk-weight", "--f0-min",
       "--f0-max", "--hop", "--max-gap", "--segments", "--rig", "--shoulder", "--upper-arm",
       "--forearm", "--max-duration", "--via", "--k", "--min-prominence",
-      "--min-prominence-fraction", "--min-distance", "--min-segment"};
+      "--min-prominence-fraction", "--min-distance", "--min-segment", "--knots",
+      "--knot-spacing", "--lead"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
   return 0;
@@ -254,6 +270,33 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       if (n < 0) return fail("--via %s: expected times in seconds, T1,T2,...%s", value, "");
       o->via_count = (size_t)n;
       o->via_given = 1;
+    } else if (strcmp(arg, "--knots") == 0) {
+      if (strcmp(value, "auto") == 0) {
+        o->fit.knots = INTOMO_KNOTS_AUTO;
+      } else if (strcmp(value, "none") == 0) {
+        o->fit.knots = INTOMO_KNOTS_NONE;
+      } else if (parse_number(value, &number) && number == floor(number) && number >= 1 &&
+                 number <= 1000) {
+        o->fit.knots = INTOMO_KNOTS_COUNT;
+        o->fit.knots_per_segment = (int)number;
+      } else {
+        return fail("--knots %s: expected auto, none or a whole number from 1 to 1000%s", value,
+                    "");
+      }
+    } else if (strcmp(arg, "--lead") == 0) {
+      double leads[2];
+      long n = strcmp(value, "auto") == 0 ? 0 : parse_list(value, leads, 2);
+      if (n == 0 && strcmp(value, "auto") == 0) {
+        o->fit.lead = INTOMO_LEAD_AUTO;
+      } else if (n < 1 || leads[0] < 0.0 || leads[0] > 10.0 ||
+                 leads[n - 1] < 0.0 || leads[n - 1] > 10.0) {
+        return fail("--lead %s: expected auto, or seconds from 0 to 10 as S or S1,S2%s", value,
+                    "");
+      } else {
+        o->fit.lead = INTOMO_LEAD_FIXED;
+        o->fit.lead_in_s = leads[0];
+        o->fit.lead_out_s = leads[n - 1];
+      }
     } else if (strcmp(arg, "--k") == 0) {
       if (strcmp(value, "area") == 0) {
         o->fit.k_mode = INTOMO_K_AREA;
@@ -294,6 +337,10 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       if (!(number >= 1.0 && number <= 1000.0))
         return fail("--fps %s: must be between 1 and 1000%s", value, "");
       o->fps = number;
+    } else if (strcmp(arg, "--knot-spacing") == 0) {
+      if (!(number >= 0.01 && number <= 60.0))
+        return fail("--knot-spacing %s: must be between 0.01 and 60 seconds%s", value, "");
+      o->fit.knot_spacing_s = number;
     } else if (strcmp(arg, "--jerk-weight") == 0) {
       if (!(number > 0.0)) return fail("--jerk-weight %s: must be greater than 0%s", value, "");
       o->fit.jerk_weight = number;
@@ -610,9 +657,16 @@ static void print_summary(const cli_options *o, const intomo_contour *contour,
          r->peak_speed_m_per_s);
   if (via_count) {
     printf("via-points at");
-    for (size_t i = 0; i < via_count; i++) printf("%s %.3f", i ? "," : "", via[i]);
+    for (size_t i = 0; i < via_count; i++) printf("%s %.3f", i ? "," : "", r->lead_in_s + via[i]);
     printf(" s of motion time\n");
   }
+  if (r->lead_in_s > 0.0 || r->lead_out_s > 0.0)
+    printf("the hand moves %.2f s before the voice begins and %.2f s after it ends\n",
+           r->lead_in_s, r->lead_out_s);
+  if (o->verbose)
+    printf("R^2 %.3f, dimensionless jerk %.4g; %zu knots: %zu via-point%s, %zu shape knot%s\n",
+           r->r_squared, r->dimensionless_jerk, r->knot_count, r->via_count,
+           r->via_count == 1 ? "" : "s", r->shape_knot_count, r->shape_knot_count == 1 ? "" : "s");
   if (!r->converged) printf("note: the solver stopped early (%s)\n", r->termination);
   print_channel_note(info);
   print_fit_hint(o, contour, r);
