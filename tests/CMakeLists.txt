@@ -62,3 +62,10 @@ foreach(harness decode analyse segment fit gltf)
     add_test(NAME fuzz_replay_${harness} COMMAND fuzz_replay_${harness} ${inputs})
   endif()
 endforeach()
+
+# Realistic test voices: Fujisaki-model intonation, micro-prosody, syllables
+# (docs/realistic-voices.md); bench/realistic/run.sh scores the fit on them.
+add_executable(fujisaki_voice fujisaki_voice.c)
+target_link_libraries(fujisaki_voice PRIVATE intomo_warnings PkgConfig::SNDFILE m)
+set_target_properties(fujisaki_voice PROPERTIES OUTPUT_NAME fujisaki-voice
+  RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
