@@ -69,3 +69,6 @@ add_executable(fujisaki_voice fujisaki_voice.c)
 target_link_libraries(fujisaki_voice PRIVATE intomo_warnings PkgConfig::SNDFILE m)
 set_target_properties(fujisaki_voice PROPERTIES OUTPUT_NAME fujisaki-voice
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+add_test(NAME realistic_voices COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/realistic_voices_test.sh
+  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:fujisaki_voice> ${PROJECT_BINARY_DIR})
+set_tests_properties(realistic_voices PROPERTIES TIMEOUT 600)

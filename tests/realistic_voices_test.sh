@@ -1,0 +1,153 @@
+#!/usr/bin/env bash
+# The fit on realistic voices: a few cheap self-checks of fujisaki-voice, then
+# bench/realistic/run.sh over its 24 voices; fails when a self-check or one of
+# the bench's targets fails (worst R² >= 0.93, mean R² >= 0.96, one segment
+# per accent on every voice, jerk <= 0.5 x the 100 ms chain's on every voice).
+#
+# usage: bash realistic_voices_test.sh INTOMO FUJISAKI_VOICE BUILD_DIR
+set -u
+
+if [ $# -ne 3 ]; then
+  echo "usage: bash realistic_voices_test.sh INTOMO FUJISAKI_VOICE BUILD_DIR" >&2
+  exit 2
+fi
+cli=$1
+gen=$2
+build=$3
+here=$(cd "$(dirname "$0")" && pwd)
+bench="$here/../bench/realistic/run.sh"
+
+tmp=$(mktemp -d "$build/realistic_voices.XXXXXX") || { echo "realistic_voices: cannot mktemp" >&2; exit 1; }
+passed=0
+failed=0
+check() { # ok|fail TEXT
+  if [ "$1" = ok ]; then passed=$((passed + 1)); echo "ok   $2"
+  else failed=$((failed + 1)); echo "FAIL $2"; fi
+}
+
+# --- fujisaki-voice self-checks -------------------------------------------
+
+# The same arguments give the same bytes; another seed gives other bytes.
+same=ok
+for run in a b; do
+  "$gen" -o "$tmp/same-$run.wav" --group spoken --seed 3 --truth "$tmp/same-$run.csv" \
+    --accents "$tmp/same-$run.acc" >"$tmp/same-$run.txt" 2>&1 || same=fail
+done
+"$gen" -o "$tmp/other.wav" --group spoken --seed 4 -q 2>/dev/null || same=fail
+cmp -s "$tmp/same-a.wav" "$tmp/same-b.wav" && cmp -s "$tmp/same-a.csv" "$tmp/same-b.csv" &&
+  cmp -s "$tmp/same-a.acc" "$tmp/same-b.acc" || same=fail
+cmp -s "$tmp/same-a.wav" "$tmp/other.wav" && same=fail
+check "$same" "fujisaki-voice: the same seed gives the same bytes, another seed other bytes"
+
+# Per group: the voiced truth frames are where the audio has energy, and the
+# accents printed = peaks (>= 2 st, >= 0.2 s apart) of the voiced truth =
+# rows of accents.csv.
+selfcheck_py='
+import csv, math, re, sys, wave, array
+wav, truth, accents, summary = sys.argv[1:5]
+w = wave.open(wav)
+rate, n = w.getframerate(), w.getnframes()
+x = array.array("h", w.readframes(n))
+rows = list(csv.DictReader(open(truth)))
+t = [float(r["time_s"]) for r in rows]
+f0 = [float(r["f0_hz"]) for r in rows]
+vo = [r["voiced"] == "1" for r in rows]
+half = int(0.01 * rate)
+def rms(tc):
+    c = int(round(tc * rate)); a, b = max(0, c - half), min(n, c + half)
+    return math.sqrt(sum(v * v for v in x[a:b]) / max(1, b - a)) + 1e-9
+level = [20 * math.log10(rms(tc)) for tc in t]
+quiet = sorted(l for l, v in zip(level, vo) if not v)
+floor = quiet[len(quiet) // 5] if quiet else min(level)
+thr = floor + 10.0
+nv = sum(vo)
+loud_voiced = sum(1 for l, v in zip(level, vo) if v and l > thr) / max(1, nv)
+low = [v for l, v in zip(level, vo) if l <= thr]
+silent_unvoiced = (len(low) - sum(low)) / max(1, len(low))
+lowf = min(f for f, v in zip(f0, vo) if v)
+tv = [a for a, v in zip(t, vo) if v]
+p = [12 * math.log2(f / lowf) for f, v in zip(f0, vo) if v]
+peaks = []
+i = 1
+while i < len(p) - 1:
+    if p[i] > p[i - 1]:
+        j = i
+        while j + 1 < len(p) and p[j + 1] == p[i]: j += 1
+        if j + 1 < len(p) and p[j + 1] < p[i]:
+            k = (i + j) // 2
+            l = r = p[k]; m = i - 1
+            while m >= 0 and p[m] <= p[k]: l = min(l, p[m]); m -= 1
+            m = j + 1
+            while m < len(p) and p[m] <= p[k]: r = min(r, p[m]); m += 1
+            if p[k] - max(l, r) >= 2.0: peaks.append(tv[k])
+        i = j
+    i += 1
+apart = all(b - a >= 0.2 for a, b in zip(peaks, peaks[1:]))
+printed = int(re.search(r"(\d+) accents", open(summary).read()).group(1))
+listed = len(list(csv.DictReader(open(accents))))
+ok = loud_voiced >= 0.95 and silent_unvoiced >= 0.95 and printed == len(peaks) == listed and apart and printed >= 1
+print("%s voiced frames with energy %.3f, quiet frames unvoiced %.3f, accents printed %d, truth peaks %d, accents.csv %d%s"
+      % ("ok" if ok else "fail", loud_voiced, silent_unvoiced, printed, len(peaks), listed, "" if apart else ", peaks closer than 0.2 s"))
+'
+for v in sung2 hummed5 spoken1 spoken5 acted4; do
+  group=${v%%[0-9]*}
+  seed=${v#"$group"}
+  d="$tmp/self-$v"
+  mkdir -p "$d"
+  if ! "$gen" -o "$d/voice.wav" --group "$group" --seed "$seed" --truth "$d/truth.csv" \
+      --accents "$d/accents.csv" >"$d/summary.txt" 2>"$d/err"; then
+    check fail "fujisaki-voice $v: $(head -n 1 "$d/err")"
+    continue
+  fi
+  line=$(python3 -c "$selfcheck_py" "$d/voice.wav" "$d/truth.csv" "$d/accents.csv" "$d/summary.txt" 2>&1 | tail -n 1)
+  check "${line%% *}" "fujisaki-voice $v: ${line#* }"
+done
+
+# An explicit voice: one accent, no phrase command, so the plateau is
+# Fb * exp(Aa * gamma) exactly, and the voice is 0 before its onset.
+d="$tmp/explicit"
+mkdir -p "$d"
+if "$gen" -o "$d/voice.wav" --base-hz 110 --accent 0.4:1.0:0.4 --voice 0.2:1.3 \
+    --truth "$d/truth.csv" --accents "$d/accents.csv" --jitter 0 --shimmer 0 >"$d/summary.txt" 2>"$d/err" &&
+  awk -F, 'NR > 1 && $1 == "0.90" { plateau = $2 } NR > 1 && $1 == "0.10" { before = $2 + $3 }
+    END { want = 110 * exp(0.4 * 0.9); e = plateau / want - 1; if (e < 0) e = -e
+          exit !(e < 1e-3 && before == 0) }' "$d/truth.csv" &&
+  grep -q ' 1 accents' "$d/summary.txt"; then
+  check ok "fujisaki-voice explicit: the plateau is Fb*exp(Aa*gamma), one accent"
+else
+  check fail "fujisaki-voice explicit: $(head -n 1 "$d/err" "$d/summary.txt" 2>/dev/null | tr '\n' ' ')"
+fi
+
+# A bad argument: exit 1, one line on standard error.
+"$gen" -o "$tmp/bad.wav" --group whispered >"$tmp/bad.out" 2>"$tmp/bad.err"
+rc=$?
+if [ "$rc" -eq 1 ] && [ "$(wc -l <"$tmp/bad.err")" -eq 1 ] && [ ! -e "$tmp/bad.wav" ]; then
+  check ok "fujisaki-voice --group whispered: refused ($(cat "$tmp/bad.err"))"
+else
+  check fail "fujisaki-voice --group whispered: exit $rc, $(wc -l <"$tmp/bad.err") lines on stderr"
+fi
+
+# --- the bench: all 24 voices (about 25 s on 2 shared cores) -----------------
+bash "$bench" "$cli" "$gen" "$tmp/bench" >"$tmp/bench.md" 2>"$tmp/bench.err"
+rc=$?
+cat "$tmp/bench.md"
+[ -s "$tmp/bench.err" ] && sed 's/^/bench: /' "$tmp/bench.err"
+if [ "$rc" -ge 2 ]; then
+  check fail "bench/realistic/run.sh failed to run (exit $rc)"
+else
+  while IFS= read -r line; do
+    case $line in
+      "PASS "*) check ok "target: ${line#PASS }" ;;
+      "FAIL "*) check fail "target: ${line#FAIL }" ;;
+    esac
+  done <"$tmp/bench.md"
+  grep -q '^PASS \|^FAIL ' "$tmp/bench.md" || check fail "the bench printed no target lines"
+fi
+
+echo "realistic_voices: $passed passed, $failed failed"
+if [ "$failed" -eq 0 ]; then
+  rm -rf "$tmp"
+  exit 0
+fi
+echo "realistic_voices: files kept in $tmp" >&2
+exit 1
