@@ -231,6 +231,10 @@ void SolveStage(const intomo_fit_problem* p, const intomo_trajectory* t, double 
   options.max_num_iterations = p->max_iterations;
   options.max_solver_time_in_seconds = max_time_s;
   options.function_tolerance = function_tolerance;
+  // Along the line the problem is linear least squares: a trust region this
+  // wide lets the first Levenberg-Marquardt step be the Gauss-Newton step,
+  // which solves it (the default radius, 1e4, took 5-7 damped steps).
+  if (D == 1) options.initial_trust_region_radius = 1e12;
   options.gradient_tolerance = 1e-14;
   options.parameter_tolerance = 1e-10;
   options.logging_type = ceres::SILENT;

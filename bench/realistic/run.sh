@@ -64,12 +64,13 @@ for v in $voices; do
     names+=("$v")
     continue
   fi
-  # Via-points every 100 ms of motion time (motion time 0 = fit.active_start_s
-  # in the file), up to 50 ms before the end.
+  # Via-points every 100 ms of the voice (--via counts from the voiced onset;
+  # the voice lasts the motion less its lead-in and lead-out), up to 50 ms
+  # before its end.
   vias=$(python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))["fit"]
-T = float(d["duration_s"])
+T = float(d["duration_s"]) - float(d.get("lead_in_s", 0)) - float(d.get("lead_out_s", 0))
 print(",".join("%.1f" % (0.1 * k) for k in range(1, 100000) if 0.1 * k < T - 0.05))' "$dir/fit.json")
   rm -f "$dir/fit100.json" "$dir/traj100.csv"
   if [ -n "$vias" ] && ! "$intomo" fit "$dir/voice.wav" -o "$dir/fit100.glb" --csv "$dir/traj100.csv" \
