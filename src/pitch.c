@@ -250,6 +250,170 @@ static intomo_status viterbi(intomo_pitch_track *t, const intomo_pitch_settings 
   return INTOMO_OK;
 }
 
+
+/* --- the jump check ------------------------------------------------------ */
+
+/* A change of F0 between neighbouring voiced frames of at least JUMP_ST
+ * semitones (per 10 ms of hop; a fast sung glide moves about 1 st per 10 ms)
+ * breaks the path into stretches. A stretch of at most STRETCH_MAX_S is
+ * checked against a reference: the median F0 (in semitones) of the other
+ * voiced frames within REFERENCE_HALF_S of it. When the stretch's median lies
+ * at least OFF_ST from the reference, it is a harmonic or subharmonic taken
+ * for F0 (420 Hz, the 5th harmonic, in an 84 Hz voice): it is folded by the
+ * ratio of HARMONIC_RATIOS that its jump comes closest to (within
+ * FOLD_TOLERANCE_ST) when the folded stretch then lands within LANDING_ST of
+ * the reference, and unvoiced otherwise. A stretch with no jump on either
+ * side (an island between unvoiced frames) has only its pitch distance to
+ * go by: it is folded by an octave or more only (a leap of a fifth between
+ * two syllables is intonation) and never unvoiced. */
+static const double JUMP_ST = 5.0;
+static const double STRETCH_MAX_S = 0.25;
+static const double REFERENCE_HALF_S = 0.30;
+static const double OFF_ST = 5.0;
+static const double FOLD_TOLERANCE_ST = 1.0;
+static const double ISLAND_TOLERANCE_ST = 2.0;
+static const double LANDING_ST = 3.0;
+static const double CANDIDATE_SNAP_ST = 1.0;
+enum { MIN_REFERENCE_FRAMES = 5 };
+static const double HARMONIC_RATIOS[] = {1.5, 2.0, 3.0, 4.0, 5.0};
+
+typedef struct pitch_stretch {
+  size_t first, last;      /* frames, inclusive */
+  int jump_before, jump_after;
+} pitch_stretch;
+
+static int by_length(const void *a, const void *b) {
+  const pitch_stretch *p = a, *q = b;
+  size_t lp = p->last - p->first, lq = q->last - q->first;
+  if (lp != lq) return lp < lq ? -1 : 1;
+  return (p->first > q->first) - (p->first < q->first);
+}
+
+static int compare_values(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+static double median_of(double *values, size_t n) {
+  qsort(values, n, sizeof *values, compare_values);
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+/* The ratio (of HARMONIC_RATIOS or their inverses, at least an octave when
+ * octave_or_more) whose size in semitones is closest to offset_st; 0 when none
+ * is within tolerance_st. */
+static double nearest_ratio(double offset_st, double tolerance_st, int octave_or_more) {
+  double best = 0.0, best_distance = tolerance_st;
+  for (size_t k = 0; k < sizeof HARMONIC_RATIOS / sizeof HARMONIC_RATIOS[0]; k++) {
+    if (octave_or_more && HARMONIC_RATIOS[k] < 2.0) continue;
+    for (int sign = -1; sign <= 1; sign += 2) {
+      double size_st = sign * 12.0 * log2(HARMONIC_RATIOS[k]);
+      double distance = fabs(offset_st - size_st);
+      if (distance <= best_distance) {
+        best_distance = distance;
+        best = sign > 0 ? HARMONIC_RATIOS[k] : 1.0 / HARMONIC_RATIOS[k];
+      }
+    }
+  }
+  return best;
+}
+
+/* Folds or unvoices short stretches that jump away from the voice around
+ * them (above). Works in place on t->f0_hz, t->voiced, t->aperiodicity. */
+static intomo_status fix_jumps(intomo_pitch_track *t, const intomo_pitch_settings *s,
+                               intomo_error *err) {
+  const size_t n = t->frame_count;
+  if (n < 2) return INTOMO_OK;
+  double *st = malloc(n * sizeof(double));
+  double *scratch = malloc(n * sizeof(double));
+  pitch_stretch *stretches = malloc(n * sizeof(pitch_stretch));
+  if (!st || !scratch || !stretches) {
+    free(st);
+    free(scratch);
+    free(stretches);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch check");
+  }
+  const double per_hop = s->hop_s / 0.01;
+  const double jump_st = JUMP_ST * fmax(1.0, per_hop);
+  const size_t longest = (size_t)floor(STRETCH_MAX_S / s->hop_s + 1e-9);
+  const size_t half = (size_t)llround(REFERENCE_HALF_S / s->hop_s);
+  size_t count = 0;
+  for (size_t i = 0; i < n; i++) {
+    st[i] = t->voiced[i] && t->f0_hz[i] > 0.0 ? 12.0 * log2(t->f0_hz[i]) : 0.0;
+    if (!t->voiced[i]) continue;
+    int joined = i > 0 && t->voiced[i - 1] && fabs(st[i] - st[i - 1]) < jump_st;
+    if (joined) {
+      stretches[count - 1].last = i;
+      continue;
+    }
+    int jumped = i > 0 && t->voiced[i - 1];
+    if (jumped) stretches[count - 1].jump_after = 1;
+    stretches[count++] = (pitch_stretch){i, i, jumped, 0};
+  }
+  qsort(stretches, count, sizeof *stretches, by_length);
+  for (size_t r = 0; r < count; r++) {
+    const pitch_stretch *p = &stretches[r];
+    const size_t length = p->last - p->first + 1;
+    if (length > longest) break; /* sorted by length */
+    size_t lo = p->first > half ? p->first - half : 0;
+    size_t hi = p->last + half < n - 1 ? p->last + half : n - 1;
+    size_t m = 0;
+    for (size_t i = lo; i <= hi; i++)
+      if ((i < p->first || i > p->last) && t->voiced[i]) scratch[m++] = st[i];
+    if (m < MIN_REFERENCE_FRAMES || m < length / 2) continue;
+    const double reference = median_of(scratch, m);
+    m = 0;
+    for (size_t i = p->first; i <= p->last; i++) scratch[m++] = st[i];
+    const double offset = median_of(scratch, m) - reference;
+    if (!(fabs(offset) >= OFF_ST)) continue;
+    const int jumped = p->jump_before || p->jump_after;
+    double ratio = 0.0;
+    if (jumped) {
+      /* the jump itself measures the ratio best: the mean of the jumps in and out */
+      double jump = 0.0;
+      int sides = 0;
+      if (p->jump_before && t->voiced[p->first - 1]) {
+        jump += st[p->first] - st[p->first - 1];
+        sides++;
+      }
+      if (p->jump_after && p->last + 1 < n && t->voiced[p->last + 1]) {
+        jump += st[p->last] - st[p->last + 1];
+        sides++;
+      }
+      ratio = sides ? nearest_ratio(jump / sides, FOLD_TOLERANCE_ST, 0) : 0.0;
+      if (ratio > 0.0 && !(fabs(offset - 12.0 * log2(ratio)) <= LANDING_ST)) ratio = 0.0;
+    } else {
+      ratio = nearest_ratio(offset, ISLAND_TOLERANCE_ST, 1);
+    }
+    if (ratio == 0.0 && !jumped) continue;
+    for (size_t i = p->first; i <= p->last; i++) {
+      if (ratio == 0.0) {
+        t->voiced[i] = 0;
+        t->f0_hz[i] = 0.0;
+        st[i] = 0.0;
+        continue;
+      }
+      double target = t->f0_hz[i] / ratio;
+      const intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
+      double closest = CANDIDATE_SNAP_ST;
+      for (size_t a = 0; a < t->candidate_count[i]; a++) {
+        double distance = fabs(12.0 * log2(c[a].f0_hz / target));
+        if (distance < closest) {
+          closest = distance;
+          t->f0_hz[i] = c[a].f0_hz;
+          t->aperiodicity[i] = c[a].aperiodicity;
+        }
+      }
+      if (closest == CANDIDATE_SNAP_ST) t->f0_hz[i] = target;
+      st[i] = 12.0 * log2(t->f0_hz[i]);
+    }
+  }
+  free(st);
+  free(scratch);
+  free(stretches);
+  return INTOMO_OK;
+}
+
 intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
                                const intomo_pitch_settings *s, size_t frame_count,
                                intomo_pitch_track *t, intomo_error *err) {
@@ -302,6 +466,7 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
   yin_destroy(&y);
   t->gate_db = fmax(peak_db - s->silence_below_peak_db, s->silence_absolute_db);
   intomo_status status = viterbi(t, s, err);
+  if (status == INTOMO_OK) status = fix_jumps(t, s, err);
   if (status != INTOMO_OK) intomo_pitch_destroy(t);
   return status;
 }

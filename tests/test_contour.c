@@ -252,7 +252,111 @@ static void test_dc_and_clipping(void) {
   }
 }
 
+
+/* A voice for the jump tests: F0 from shape(t) (t from the voice's start);
+ * harmonics up to Nyquist with 1/h amplitudes, except that from stretch_start_s
+ * for stretch_s (10 ms crossfades) harmonic `boosted` has amplitude 1 and
+ * every other one 0.04/h, as when a formant sits on one harmonic and the
+ * fundamental is weak; 20 ms ramps, pad_s of silence on each side. */
+typedef double (*f0_shape)(double t);
+
+static void make_shaped_voice(intomo_audio *a, double rate, f0_shape shape, double voiced_s,
+                              double pad_s, double stretch_start_s, double stretch_s, int boosted) {
+  memset(a, 0, sizeof *a);
+  a->sample_rate_hz = rate;
+  a->channel_count_in_file = 1;
+  a->frame_count = (size_t)((voiced_s + 2 * pad_s) * rate);
+  a->samples = calloc(a->frame_count, sizeof(float));
+  double phase = 0.0;
+  for (size_t i = 0; a->samples && i < a->frame_count; i++) {
+    double t = (double)i / rate - pad_s;
+    if (t < 0.0 || t > voiced_s) continue;
+    double f0 = shape(t);
+    phase += 2.0 * M_PI * f0 / rate;
+    double inside = fmin(fmax(fmin(t - stretch_start_s, stretch_start_s + stretch_s - t) / 0.01, 0.0), 1.0);
+    double v = 0.0;
+    for (int h = 1; h * f0 < rate / 2 && h <= 30; h++) {
+      double normal = 1.0 / h, odd = h == boosted ? 1.0 : 0.04 / h;
+      v += ((1.0 - inside) * normal + inside * odd) * sin(h * phase);
+    }
+    double ramp = fmin(1.0, fmin(t, voiced_s - t) / 0.02);
+    a->samples[i] = (float)(0.3 * ramp * v);
+  }
+}
+
+static double low_voice_shape(double t) { /* 84 Hz with a 3 st accent at 0.3 s */
+  return 84.0 * pow(2.0, 3.0 / 12.0 * exp(-pow((t - 0.3) / 0.1, 2)));
+}
+
+/* 100 Hz, a 12 st rise in 40 ms at 0.4 s, held 0.5 s, a fall in 40 ms. */
+static double octave_glide_shape(double t) {
+  double up = fmin(fmax((t - 0.40) / 0.04, 0.0), 1.0), down = fmin(fmax((t - 0.94) / 0.04, 0.0), 1.0);
+  return 100.0 * pow(2.0, up - down);
+}
+
+/* A stretch where the 5th (or 2nd, 3rd) harmonic dominates does not put a
+ * jump of 5x (2x, 3x) into F0 or P: as Praat, the tracker stays on the
+ * fundamental, or the stretch is unvoiced. */
+static void test_harmonic_stretch(void) {
+  const int boosted[] = {5, 3, 2};
+  const double stretch_s[] = {0.2, 0.15, 0.25};
+  for (size_t k = 0; k < 3; k++) {
+    intomo_audio a;
+    make_shaped_voice(&a, 16000.0, low_voice_shape, 1.2, 0.2, 0.7, stretch_s[k], boosted[k]);
+    intomo_contour c;
+    intomo_error err;
+    CHECK_STATUS(intomo_contour_analyse(&a, NULL, "stretch.wav", &c, &err), INTOMO_OK);
+    size_t wrong = 0, voiced_in_stretch = 0;
+    double highest = 0.0;
+    for (size_t i = 0; i < c.frame_count; i++) {
+      double t = c.time_s[i] - 0.2;
+      highest = fmax(highest, c.feature[i]);
+      if (c.f0_hz[i] <= 0.0 || t < 0.0 || t > 1.2) continue;
+      double truth = low_voice_shape(t);
+      if (fabs(c.f0_hz[i] / truth - 1.0) > 0.2) wrong++;
+      if (t > 0.72 && t < 0.68 + stretch_s[k]) voiced_in_stretch++;
+    }
+    if (wrong || highest > 4.0)
+      fprintf(stderr, "harmonic %d stretch: %zu frames off by > 20%%, highest P %.2f st, %zu voiced in "
+              "the stretch\n", boosted[k], wrong, highest, voiced_in_stretch);
+    CHECK(wrong == 0);
+    CHECK(highest < 4.0); /* the 3 st accent, not a 28 st spike */
+    intomo_contour_destroy(&c);
+    intomo_audio_destroy(&a);
+  }
+}
+
+/* A real fast octave rise held for 0.5 s is the voice, not an error. */
+static void test_octave_glide_kept(void) {
+  intomo_audio a;
+  make_shaped_voice(&a, 22050.0, octave_glide_shape, 1.4, 0.2, 10.0, 0.0, 0);
+  intomo_contour c;
+  CHECK_STATUS(intomo_contour_analyse(&a, NULL, "glide.wav", &c, NULL), INTOMO_OK);
+  /* Every voiced frame within 5 % of the truth (the 40 ms ramps may be
+   * unvoiced, and are bridged), and every frame of the high hold voiced. */
+  size_t wrong = 0, hold_missed = 0, total = 0;
+  for (size_t i = 0; i < c.frame_count; i++) {
+    double t = c.time_s[i] - 0.2;
+    if (t < 0.05 || t > 1.35) continue;
+    total++;
+    double truth = octave_glide_shape(t);
+    if (c.f0_hz[i] > 0.0 && fabs(c.f0_hz[i] / truth - 1.0) > 0.05) wrong++;
+    if (t > 0.46 && t < 0.92 && !(c.f0_hz[i] > 0.0)) hold_missed++;
+  }
+  if (wrong || hold_missed)
+    fprintf(stderr, "octave glide: %zu frames off by > 5%%, %zu of the hold unvoiced\n", wrong,
+            hold_missed);
+  CHECK(total > 100 && wrong == 0 && hold_missed == 0);
+  double top = 0.0;
+  for (size_t i = 0; i < c.frame_count; i++) top = fmax(top, c.feature[i]);
+  CHECK_NEAR(top, 12.0, 0.5);
+  intomo_contour_destroy(&c);
+  intomo_audio_destroy(&a);
+}
+
 int main(void) {
+  test_harmonic_stretch();
+  test_octave_glide_kept();
   test_gaps();
   test_dc_and_clipping();
   test_glides();
