@@ -11,6 +11,10 @@ static const double DEFAULT_MIN_PROMINENCE_FRACTION = 0.15;
 static const double DEFAULT_MIN_DISTANCE_S = 0.15;
 static const double DEFAULT_MIN_SEGMENT_S = 0.10;
 static const int MAX_SEGMENT_COUNT = 10000;
+/* The range that min_prominence_fraction applies to: RANGE_HIGH_PERCENTILE
+ * minus RANGE_LOW_PERCENTILE of the voiced frames of the active region. */
+static const double RANGE_LOW_PERCENTILE = 2.0;
+static const double RANGE_HIGH_PERCENTILE = 98.0;
 static const double MAX_SPAN_S = 3600.0;
 
 void intomo_segmentation_destroy(intomo_segmentation *s) {
@@ -47,6 +51,52 @@ static double prominence(const double *x, size_t n, size_t peak) {
   for (size_t i = peak; i < n && x[i] <= x[peak]; i++)
     if (x[i] < right_min) right_min = x[i];
   return x[peak] - fmax(left_min, right_min);
+}
+
+/* An edge peak at the start (step +1) or the end (step -1) of x[0..n): the
+ * edge frame, or the middle of a flat run at the edge, when the contour falls
+ * from there. Returns n when there is none. */
+static size_t edge_maximum(const double *x, size_t n, int step) {
+  if (n < 2) return n;
+  size_t edge = step > 0 ? 0 : n - 1, k = edge;
+  for (size_t walked = 0; walked + 1 < n; walked++) {
+    size_t next = step > 0 ? k + 1 : k - 1;
+    if (x[next] != x[edge]) {
+      if (x[next] > x[edge]) return n;
+      return step > 0 ? k / 2 : (k + n - 1) / 2;
+    }
+    k = next;
+  }
+  return n; /* flat throughout */
+}
+
+/* The prominence of an edge peak: as if the contour continued beyond the
+ * edge at the region's lowest value (the voice starts from, or ends in,
+ * silence), so only the side towards the region counts: the height above the
+ * lowest point between the peak and higher ground on that side (or the other
+ * edge). */
+static double edge_prominence(const double *x, size_t n, size_t peak, int step, double low) {
+  double lowest = x[peak];
+  if (step > 0) {
+    for (size_t i = peak; i < n && x[i] <= x[peak]; i++) lowest = fmin(lowest, x[i]);
+  } else {
+    for (size_t i = peak + 1; i-- > 0 && x[i] <= x[peak];) lowest = fmin(lowest, x[i]);
+  }
+  return x[peak] - fmax(lowest, low);
+}
+
+static int compare_doubles(const void *a, const void *b) {
+  double p = *(const double *)a, q = *(const double *)b;
+  return (p > q) - (p < q);
+}
+
+/* Percentile (0..100) of sorted[0..n), n > 0, linear between ranks. */
+static double sorted_percentile(const double *sorted, size_t n, double pct) {
+  double position = pct / 100.0 * (double)(n - 1);
+  size_t lo = (size_t)floor(position);
+  size_t hi = lo + 1 < n ? lo + 1 : lo;
+  double t = position - (double)lo;
+  return sorted[lo] * (1.0 - t) + sorted[hi] * t;
 }
 
 typedef struct candidate {
@@ -133,6 +183,7 @@ void intomo_segment_options_resolve(const intomo_segment_options *given,
   if (o.min_prominence_fraction == 0.0) o.min_prominence_fraction = DEFAULT_MIN_PROMINENCE_FRACTION;
   if (o.min_distance_s == 0.0) o.min_distance_s = DEFAULT_MIN_DISTANCE_S;
   if (o.min_segment_s == 0.0) o.min_segment_s = DEFAULT_MIN_SEGMENT_S;
+  o.no_edge_peaks = o.no_edge_peaks != 0;
   *out = o;
 }
 
@@ -160,32 +211,54 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
 
   const double *x = contour->feature + contour->active_first;
   const size_t n = contour->active_last - contour->active_first + 1;
-  double lowest = x[0], highest = x[0];
+  double lowest = x[0];
   for (size_t i = 0; i < n; i++) {
     if (!isfinite(x[i]))
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                               "segment: contour frame %zu is not finite", contour->active_first + i);
     lowest = fmin(lowest, x[i]);
-    highest = fmax(highest, x[i]);
   }
-  const double threshold = fmax(o.min_prominence, o.min_prominence_fraction * (highest - lowest));
-  out->threshold = o.segment_count > 0 ? 0.0 : threshold;
 
-  size_t *maxima = malloc(n * sizeof(size_t));
-  candidate *c = malloc(n * sizeof(candidate));
-  candidate **order = malloc(n * sizeof(candidate *));
+  size_t *maxima = malloc((n + 2) * sizeof(size_t));
+  candidate *c = malloc((n + 2) * sizeof(candidate));
+  candidate **order = malloc((n + 2) * sizeof(candidate *));
   size_t *valley = malloc(n * sizeof(size_t));
+  double *sorted = malloc(n * sizeof(double));
   intomo_status status = INTOMO_OK;
-  if (!maxima || !c || !order || !valley) {
+  if (!maxima || !c || !order || !valley || !sorted) {
     status = intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "segment: out of memory");
     goto done;
   }
-  size_t count = local_maxima(x, n, maxima);
-  for (size_t i = 0; i < count; i++) {
-    c[i].frame = maxima[i];
-    c[i].height = x[maxima[i]];
-    c[i].prominence = prominence(x, n, maxima[i]);
-    c[i].keep = 1;
+  /* The range: percentiles of the voiced frames (weight 1), or of every frame
+   * of the region when fewer than two are voiced, so that a stretch of
+   * wrong F0 or a deep pause does not set the threshold. */
+  size_t voiced = 0;
+  const double *w = contour->weight ? contour->weight + contour->active_first : NULL;
+  for (size_t i = 0; w && i < n; i++)
+    if (w[i] >= 1.0) sorted[voiced++] = x[i];
+  if (voiced < 2) {
+    memcpy(sorted, x, n * sizeof(double));
+    voiced = n;
+  }
+  qsort(sorted, voiced, sizeof(double), compare_doubles);
+  const double range = sorted_percentile(sorted, voiced, RANGE_HIGH_PERCENTILE) -
+                       sorted_percentile(sorted, voiced, RANGE_LOW_PERCENTILE);
+  const double threshold = fmax(o.min_prominence, o.min_prominence_fraction * range);
+  out->threshold = o.segment_count > 0 ? 0.0 : threshold;
+
+  size_t count = 0;
+  size_t start_peak = o.no_edge_peaks ? n : edge_maximum(x, n, +1);
+  if (start_peak < n) {
+    c[count++] = (candidate){start_peak, x[start_peak], edge_prominence(x, n, start_peak, +1, lowest), 1};
+  }
+  size_t interior = local_maxima(x, n, maxima);
+  for (size_t i = 0; i < interior; i++) {
+    if (start_peak < n && maxima[i] <= start_peak) continue;
+    c[count++] = (candidate){maxima[i], x[maxima[i]], prominence(x, n, maxima[i]), 1};
+  }
+  size_t end_peak = o.no_edge_peaks ? n : edge_maximum(x, n, -1);
+  if (end_peak < n && (count == 0 || end_peak > c[count - 1].frame)) {
+    c[count++] = (candidate){end_peak, x[end_peak], edge_prominence(x, n, end_peak, -1, lowest), 1};
   }
   /* In frames, at most the region's length plus one (which keeps one peak). */
   size_t distance = (size_t)llround(fmin(o.min_distance_s / contour->hop_s, (double)n + 1.0));
@@ -259,6 +332,7 @@ done:
   free(c);
   free(order);
   free(valley);
+  free(sorted);
   if (status != INTOMO_OK) intomo_segmentation_destroy(out);
   return status;
 }

@@ -91,13 +91,15 @@ static void test_plateau_and_equal_peaks(void) {
   intomo_segmentation_destroy(&s);
 }
 
-/* The first and last frames are never peaks; a rise to the end has none. */
+/* With no_edge_peaks (scipy's rule) the first and last frames are never
+ * peaks and a rise to the end has none. */
 static void test_edges_and_no_peak(void) {
   const double edge[] = {9, 7, 5, 3, 2, 3, 4, 3, 2, 1};
   intomo_segment_options o = {0};
   o.min_distance_s = 0.01;
   o.min_segment_s = 0.01;
   o.min_prominence = 0.5;
+  o.no_edge_peaks = 1;
   intomo_segmentation s;
   CHECK_STATUS(segment(edge, 10, &o, &s, NULL), INTOMO_OK);
   /* Only frame 6 (height 4): prominence 4 - max(2, 1) = 2. */
@@ -112,6 +114,100 @@ static void test_edges_and_no_peak(void) {
   intomo_error err;
   CHECK_STATUS(segment(rise, 8, &o, &s, &err), INTOMO_ERR_INVALID_ARGUMENT);
   CHECK_CONTAINS(err.message, "only 0 peaks");
+  /* By default a fall from the first frame makes it a peak: prominence as if
+   * the contour continued at the region's low (1) before it, so 9 - 1 = 8;
+   * the valley between it and frame 6 is frame 4. */
+  o.no_edge_peaks = 0;
+  o.segment_count = 0;
+  CHECK_STATUS(segment(edge, 10, &o, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 2 && s.valley_count == 1);
+  if (s.peak_count == 2) {
+    CHECK(s.peaks[0].frame == 0 && s.peaks[1].frame == 6);
+    CHECK_NEAR(s.peaks[0].prominence, 8.0, 0.0);
+    CHECK_NEAR(s.peaks[1].prominence, 2.0, 0.0);
+    CHECK(s.valleys[0].frame == 4);
+  }
+  intomo_segmentation_destroy(&s);
+  /* A rise to the end: the last frame is the one peak, still one segment. */
+  CHECK_STATUS(segment(rise, 8, &o, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 1 && s.valley_count == 0 && s.peaks[0].frame == 7);
+  CHECK_NEAR(s.peaks[0].prominence, 7.0, 0.0);
+  intomo_segmentation_destroy(&s);
+  /* A flat start that falls: the middle of the flat run (frames 0..3 -> 1);
+   * a flat contour has no peak. */
+  const double flat_start[] = {5, 5, 5, 5, 3, 1, 2, 1, 1, 1};
+  CHECK_STATUS(segment(flat_start, 10, &o, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 2 && s.peaks[0].frame == 1 && s.peaks[1].frame == 6);
+  if (s.peak_count == 2) CHECK_NEAR(s.peaks[0].prominence, 4.0, 0.0);
+  intomo_segmentation_destroy(&s);
+  const double flat[] = {2, 2, 2, 2};
+  CHECK_STATUS(segment(flat, 4, &o, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 0);
+  intomo_segmentation_destroy(&s);
+}
+
+/* A sung "drat": the voice starts on its accent and falls, then a second,
+ * lower accent. Both are found with the default thresholds; a start that
+ * falls by less than the threshold is no peak. */
+static void test_start_accent(void) {
+  double x[120];
+  for (int i = 0; i < 120; i++) {
+    double t = i * HOP_S;
+    x[i] = 6.0 * exp(-pow(t / 0.15, 2)) + 3.0 * exp(-pow((t - 0.8) / 0.12, 2)) + 0.2;
+  }
+  intomo_segmentation s;
+  CHECK_STATUS(segment(x, 120, NULL, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 2 && s.valley_count == 1);
+  if (s.peak_count == 2) {
+    CHECK(s.peaks[0].frame == 0);
+    CHECK_NEAR(s.peaks[0].prominence, 6.0, 0.05);
+    CHECK_NEAR(s.peaks[1].time_s, 0.8, 0.011);
+  }
+  intomo_segmentation_destroy(&s);
+  /* A start 0.5 st above the valley after it: below the 1 st threshold. */
+  for (int i = 0; i < 120; i++) {
+    double t = i * HOP_S;
+    x[i] = 0.5 * exp(-pow(t / 0.1, 2)) + 3.0 * exp(-pow((t - 0.8) / 0.12, 2)) + 0.2;
+  }
+  CHECK_STATUS(segment(x, 120, NULL, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 1);
+  if (s.peak_count == 1) CHECK_NEAR(s.peaks[0].time_s, 0.8, 0.011);
+  intomo_segmentation_destroy(&s);
+}
+
+/* The prominence fraction applies to P98 - P2: a 3-frame spike of 30 st (a
+ * tracking error) among 300 frames does not raise the threshold to 4.5 st,
+ * which would hide two 3 st accents. */
+static void test_robust_range(void) {
+  double x[300];
+  for (int i = 0; i < 300; i++) {
+    double t = i * HOP_S;
+    x[i] = 3.0 * exp(-pow((t - 0.6) / 0.12, 2)) + 3.0 * exp(-pow((t - 2.2) / 0.12, 2)) + 0.5;
+  }
+  x[150] = x[151] = x[152] = 30.0;
+  intomo_segmentation s;
+  CHECK_STATUS(segment(x, 300, NULL, &s, NULL), INTOMO_OK);
+  CHECK(s.threshold < 1.01); /* max(1, 0.15 * about 3) */
+  CHECK(s.peak_count == 3);
+  if (s.peak_count == 3) {
+    CHECK_NEAR(s.peaks[0].time_s, 0.6, 0.011);
+    CHECK_NEAR(s.peaks[2].time_s, 2.2, 0.011);
+  }
+  intomo_segmentation_destroy(&s);
+  /* Frames of lower weight (bridged or pauses) do not count in the range:
+   * 30 such frames at 30 st (10 %) leave it at about 3 st. */
+  intomo_contour c;
+  CHECK_STATUS(intomo_contour_from_feature(x, 300, HOP_S, &c, NULL), INTOMO_OK);
+  if (c.weight) {
+    for (int i = 140; i < 170; i++) {
+      c.feature[i] = 30.0;
+      c.weight[i] = 0.25;
+    }
+    CHECK_STATUS(intomo_segment_find(&c, NULL, &s, NULL), INTOMO_OK);
+    CHECK(s.threshold < 1.01);
+    intomo_segmentation_destroy(&s);
+  }
+  intomo_contour_destroy(&c);
 }
 
 /* Ripples below the prominence threshold are not accents. */
@@ -174,6 +270,8 @@ int main(void) {
   test_two_peaks();
   test_plateau_and_equal_peaks();
   test_edges_and_no_peak();
+  test_start_accent();
+  test_robust_range();
   test_ripples();
   test_min_segment();
   return check_summary("segment");

@@ -2,13 +2,30 @@
  *
  * Peaks are local maxima of P over the active region, with the definitions of
  * scipy.signal.find_peaks: a flat peak (plateau) is one peak at the middle of
- * the plateau; the first and last frames are never peaks; the prominence of a
- * peak is its height above the higher of the lowest points between it and
- * higher ground on either side (or the region's edge); when two peaks are
- * closer than the minimum distance the higher one stays (the earlier one of
- * two equal peaks). Between two consecutive kept peaks the lowest point (the
- * middle of a flat minimum) is a valley: the valleys are the via-points, so N
- * peaks give N segments. A contour with no peak gives one segment.
+ * the plateau; the prominence of a peak is its height above the higher of the
+ * lowest points between it and higher ground on either side (or the region's
+ * edge); when two peaks are closer than the minimum distance the higher one
+ * stays (the earlier one of two equal peaks). Between two consecutive kept
+ * peaks the lowest point (the middle of a flat minimum) is a valley: the
+ * valleys are the via-points, so N peaks give N segments. A contour with no
+ * peak gives one segment.
+ *
+ * Two departures from scipy (since the real-voice measurements):
+ * - Edge peaks. scipy never takes the first or last frame as a peak, so a
+ *   voice that starts high and falls (a sung "drat") lost its first accent.
+ *   Here the first frame (the middle of a flat start) is a peak when P falls
+ *   from it, and the last frame when P rises to it; the prominence of such an
+ *   edge peak is computed as if P continued beyond the edge at the region's
+ *   lowest value (the voice comes out of, and goes into, silence, and the hand
+ *   starts and ends at rest), so it is the height above the lowest point
+ *   between the edge and higher ground inside the region (or the other edge).
+ *   Interior peaks keep scipy's prominence exactly. no_edge_peaks = 1 gives
+ *   scipy's rule back.
+ * - Robust range. min_prominence_fraction applies to P98 - P2 of the voiced
+ *   frames of the active region (frames of weight 1; every frame of the
+ *   region when fewer than two), no longer to the highest minus the lowest
+ *   frame: a short stretch of wrong F0 (a 30 st spike) or a pause's dip can
+ *   no longer raise the threshold so far that real accents are missed.
  */
 #ifndef INTOMO_SEGMENT_H
 #define INTOMO_SEGMENT_H
@@ -28,10 +45,13 @@ typedef struct intomo_segment_options {
                                    peaks (N segments), error if fewer exist */
   double min_prominence;        /* absolute, in P's unit (semitones for pitch,
                                    dB for loudness); default 1.0 */
-  double min_prominence_fraction; /* of P's range over the active region;
+  double min_prominence_fraction; /* of P's robust range over the active
+                                   region (P98 - P2 of its voiced frames);
                                    default 0.15 */
   double min_distance_s;        /* between kept peaks; default 0.15 */
   double min_segment_s;         /* shortest segment; default 0.10 */
+  int no_edge_peaks;            /* 0 (default): the first and last frames can
+                                   be peaks (above); 1: never (scipy) */
 } intomo_segment_options;
 
 typedef struct intomo_peak {
