@@ -7,8 +7,9 @@
  * islands shorter than a few frames are dropped, short gaps closed, and F0 is
  * median-smoothed to remove isolated octave errors. The feature P is the
  * pitch in semitones above a low percentile of voiced F0 (or the level above
- * the noise floor), bridged linearly across unvoiced frames inside the active
- * region.
+ * the noise floor), bridged linearly across short unvoiced gaps inside the
+ * active region; across a pause (a gap longer than max_gap_s) the bridge dips
+ * smoothly so that the hand slows down (contour.h).
  */
 #include "intomo/contour.h"
 
@@ -17,6 +18,10 @@
 #include <string.h>
 
 #include "pitch.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
 
 static const double DEFAULT_HOP_S = 0.010;
 static const double DEFAULT_F0_MIN_HZ = 60.0;
@@ -29,6 +34,8 @@ static const double SILENCE_ABSOLUTE_DB = -70.0;
 static const double MIN_VOICED_RUN_S = 0.100;   /* "no voiced sound" below this */
 static const double LOUDNESS_FLOOR_DB = -120.0;
 static const double BRIDGED_WEIGHT = 0.25;
+static const double PAUSE_WEIGHT = 0.10;
+static const double PAUSE_LEAST_FRACTION = 0.25;
 static const double MIN_FEATURE_RANGE = 0.05;  /* semitones or dB */
 static const double EDGE_APERIODICITY = 0.75;
 static const double EDGE_SEMITONES = 2.0;
@@ -256,6 +263,31 @@ static void bridge_gaps(double *values, const unsigned char *known, size_t first
   }
 }
 
+/* Pauses: an unvoiced gap inside first..last longer than max_gap frames. The
+ * bridged values there are multiplied by a raised-cosine dip that starts and
+ * ends at 1 with zero slope and reaches, at the pause's middle, the fraction
+ * max(PAUSE_LEAST_FRACTION, max_gap / gap): 1 for a gap of max_gap (so that
+ * a pause joins on to a bridged gap), 1/2 for twice as long, at least 1/4.
+ * Pause frames get PAUSE_WEIGHT. */
+static void shape_pauses(double *values, double *weight, const unsigned char *voiced, size_t first,
+                         size_t last, size_t max_gap) {
+  size_t previous = first;
+  for (size_t i = first + 1; i <= last; i++) {
+    if (!voiced[i]) continue;
+    const size_t gap = i - previous - 1;
+    if (gap > max_gap) {
+      const double least = fmax(PAUSE_LEAST_FRACTION, (double)max_gap / (double)gap);
+      const double span = (double)(i - previous);
+      for (size_t k = previous + 1; k < i; k++) {
+        const double u = (double)(k - previous) / span;
+        values[k] *= 1.0 - (1.0 - least) * 0.5 * (1.0 - cos(2.0 * M_PI * u));
+        weight[k] = PAUSE_WEIGHT;
+      }
+    }
+    previous = i;
+  }
+}
+
 /* The active region: the voiced stretch (voiced frames joined across gaps of
  * at most max_gap frames) that lasts longest, or, for the whole span, the
  * first to the last voiced frame. */
@@ -359,6 +391,8 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
       if (voiced[i]) out->feature[i] = fmax(0.0, out->loudness_db[i] - noise_db);
   }
   bridge_gaps(out->feature, voiced, first, last);
+  shape_pauses(out->feature, out->weight, voiced, first, last,
+               (size_t)llround(o.max_gap_s / o.hop_s));
   double lowest = INFINITY, highest = -INFINITY;
   for (size_t i = 0; i < frame_count; i++) {
     if (!voiced[i]) out->f0_hz[i] = 0.0;
@@ -366,9 +400,12 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
       out->feature[i] = 0.0;
       out->weight[i] = 0.0;
     } else {
-      out->weight[i] = voiced[i] ? 1.0 : BRIDGED_WEIGHT;
-      lowest = fmin(lowest, out->feature[i]);
-      highest = fmax(highest, out->feature[i]);
+      if (voiced[i]) out->weight[i] = 1.0;
+      else if (out->weight[i] == 0.0) out->weight[i] = BRIDGED_WEIGHT; /* pauses have theirs */
+      if (voiced[i]) { /* bridges lie between voiced values; a pause's dip is no intonation */
+        lowest = fmin(lowest, out->feature[i]);
+        highest = fmax(highest, out->feature[i]);
+      }
     }
   }
   if (!(highest - lowest >= MIN_FEATURE_RANGE)) {

@@ -354,7 +354,64 @@ static void test_octave_glide_kept(void) {
   intomo_audio_destroy(&a);
 }
 
+/* Pauses in the whole utterance: a gap longer than max_gap_s (0.3 s) dips
+ * smoothly from the linear bridge toward max(1/4, 0.3 s / gap) of it at its
+ * middle, with weight 0.1; a shorter gap stays linearly bridged, weight 0.25. */
+static void test_pause_dip(void) {
+  const double rate = 16000.0;
+  const double pauses[3] = {0.2, 0.6, 1.5};
+  for (int k = 0; k < 3; k++) {
+    intomo_audio first, second;
+    make_tone(&first, rate, 180.0, 240.0, 0.5, 0.1);  /* ends high */
+    make_tone(&second, rate, 220.0, 150.0, 0.8, 0.0);
+    size_t gap = (size_t)(pauses[k] * rate);
+    intomo_audio both = first;
+    both.frame_count = first.frame_count + gap + second.frame_count;
+    both.samples = calloc(both.frame_count, sizeof(float));
+    if (!both.samples) return;
+    memcpy(both.samples, first.samples, first.frame_count * sizeof(float));
+    memcpy(both.samples + first.frame_count + gap, second.samples,
+           second.frame_count * sizeof(float));
+    intomo_contour c;
+    intomo_error err;
+    CHECK_STATUS(intomo_contour_analyse(&both, NULL, "pause.wav", &c, &err), INTOMO_OK);
+    if (c.frame_count) {
+      /* the unvoiced run around the pause's middle */
+      size_t mid = (size_t)llround((0.7 + 0.5 * pauses[k]) / c.hop_s), a = mid, b = mid;
+      CHECK(c.f0_hz[mid] == 0.0);
+      while (a > c.active_first && c.f0_hz[a] == 0.0) a--;
+      while (b < c.active_last && c.f0_hz[b] == 0.0) b++;
+      double gap_s = (double)(b - a - 1) * c.hop_s;
+      double worst_step = 0.0, lowest_ratio = 1.0, worst_linear = 0.0;
+      for (size_t i = a + 1; i < b; i++) {
+        double u = (double)(i - a) / (double)(b - a);
+        double linear = c.feature[a] * (1.0 - u) + c.feature[b] * u;
+        worst_linear = fmax(worst_linear, fabs(c.feature[i] - linear));
+        if (linear > 0.0) lowest_ratio = fmin(lowest_ratio, c.feature[i] / linear);
+        worst_step = fmax(worst_step, fabs(c.feature[i] - c.feature[i - 1]));
+      }
+      if (gap_s <= 0.3) {
+        CHECK(worst_linear < 1e-9);
+        CHECK_NEAR(c.weight[mid], 0.25, 0.0);
+      } else {
+        double expected = fmax(0.25, 0.3 / gap_s);
+        CHECK_NEAR(lowest_ratio, expected, 0.02);
+        CHECK_NEAR(c.weight[mid], 0.1, 0.0);
+        /* smooth: no step bigger than the dip's steepest slope allows */
+        double depth = c.feature[a] * (1.0 - expected);
+        CHECK(worst_step < M_PI * depth / (double)(b - a) + 0.05 * fabs(c.feature[b] - c.feature[a]) + 1e-6);
+        CHECK(c.feature[mid] > 0.0);
+      }
+    }
+    intomo_contour_destroy(&c);
+    free(both.samples);
+    intomo_audio_destroy(&first);
+    intomo_audio_destroy(&second);
+  }
+}
+
 int main(void) {
+  test_pause_dip();
   test_harmonic_stretch();
   test_octave_glide_kept();
   test_gaps();

@@ -25,9 +25,11 @@ typedef struct intomo_contour_options {
                                voiced as not (before path costs); default 0.30 */
   double floor_percentile;  /* percentile of voiced F0 taken as P = 0; default 2 */
   intomo_feature feature;   /* default INTOMO_FEATURE_PITCH */
-  double max_gap_s;         /* unvoiced gaps up to this long are bridged; a
-                               longer one splits the voice into stretches;
-                               default 0.30 */
+  double max_gap_s;         /* unvoiced gaps up to this long are bridged
+                               linearly (consonants); a longer one is a pause
+                               (see feature below) in the whole utterance, and
+                               splits the voice into stretches with
+                               longest_stretch; default 0.30 */
   int longest_stretch;      /* 0 (default): the whole utterance, first to
                                last voiced frame, pauses included;
                                1: only the longest voiced stretch (voiced
@@ -43,10 +45,22 @@ typedef struct intomo_contour {
   double *f0_hz;        /* 0 where unvoiced */
   double *voiced_prob;  /* 0 .. 1 */
   double *loudness_db;  /* RMS level, dB re full scale (>= -120) */
-  double *feature;      /* P >= 0; bridged across unvoiced frames inside the
-                           active region; 0 outside it */
-  double *weight;       /* fit weight per frame: 1 voiced, lower where bridged,
-                           0 outside the active region */
+  double *feature;      /* P >= 0; 0 outside the active region. Inside it,
+                           unvoiced gaps of up to max_gap_s are bridged
+                           linearly between the voiced frames around them.
+                           A longer gap is a pause: the voice has no pitch
+                           there and the hand should slow down, smoothly:
+                           the linear bridge b(u) (u = 0 .. 1 across the
+                           gap, from the last voiced frame to the next) is
+                           multiplied by 1 - (1 - f) (1 - cos 2 pi u) / 2,
+                           a raised-cosine dip that starts and ends with
+                           zero slope and reaches f b at the middle, with
+                           f = max(1/4, max_gap_s / gap length): 1 for a
+                           gap of max_gap_s (no step from a bridged gap),
+                           1/2 for one twice as long, never below 1/4. */
+  double *weight;       /* fit weight per frame: 1 voiced, 0.25 where
+                           bridged, 0.1 in a pause, 0 outside the active
+                           region */
   size_t active_first;  /* first frame of the active region (inclusive) */
   size_t active_last;   /* last frame of the active region (inclusive) */
   double floor_hz;      /* F0 that maps to P = 0 (pitch feature), else 0 */
