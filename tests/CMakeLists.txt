@@ -62,3 +62,9 @@ foreach(harness decode analyse segment fit gltf)
     add_test(NAME fuzz_replay_${harness} COMMAND fuzz_replay_${harness} ${inputs})
   endif()
 endforeach()
+
+# Real recorded voices from Debian packages (scripts/install-voices): intomo's
+# F0 against Praat and the hand speed against Praat's pitch (bench/realvoices).
+add_test(NAME real_voices COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/real_voices_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(real_voices PROPERTIES TIMEOUT 600)
