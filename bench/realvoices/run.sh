@@ -50,13 +50,15 @@ while IFS=$'\x1f' read -r id group path trim_start trim_end package _licence _de
     exit 1
   }
   wav=$out/$id.wav
-  # Mono, 16-bit, trimmed to [trim_start, trim_end] when given.
+  # Mono, 16-bit, trimmed to [trim_start, trim_end] when given; no dither
+  # (sox dithers with a new random seed each run otherwise), so that the same
+  # voice gives the same bytes and the same scores every run.
   trim=()
   if [[ -n $trim_start || -n $trim_end ]]; then
     trim=(trim "${trim_start:-0}")
     [[ -n $trim_end ]] && trim+=("=$trim_end")
   fi
-  sox -V1 "$path" -b 16 -e signed-integer "$wav" remix - "${trim[@]}"
+  sox -V1 -D "$path" -b 16 -e signed-integer "$wav" remix - "${trim[@]}"
   dur=$(soxi -D "$wav")
 
   "$praat" --run "$here/praat_f0.praat" "$wav" "$out/$id.praat.csv" >"$out/$id.log" 2>&1 || {
