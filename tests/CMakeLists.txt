@@ -72,3 +72,9 @@ set_target_properties(fujisaki_voice PROPERTIES OUTPUT_NAME fujisaki-voice
 add_test(NAME realistic_voices COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/realistic_voices_test.sh
   $<TARGET_FILE:intomo_cli> $<TARGET_FILE:fujisaki_voice> ${PROJECT_BINARY_DIR})
 set_tests_properties(realistic_voices PROPERTIES TIMEOUT 600)
+
+# Real recorded voices from Debian packages (scripts/install-voices): intomo's
+# F0 against Praat and the hand speed against Praat's pitch (bench/realvoices).
+add_test(NAME real_voices COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/real_voices_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(real_voices PROPERTIES TIMEOUT 600)
