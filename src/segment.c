@@ -10,6 +10,11 @@ static const double DEFAULT_MIN_PROMINENCE = 1.0;
 static const double DEFAULT_MIN_PROMINENCE_FRACTION = 0.15;
 static const double DEFAULT_MIN_DISTANCE_S = 0.15;
 static const double DEFAULT_MIN_SEGMENT_S = 0.10;
+/* An edge peak needs this many times the threshold: a voice often begins
+ * high and falls (or ends rising into a breath) without an accent there, the
+ * declination of a phrase, and the lead-in and shape knots follow that shape
+ * inside one segment anyway; only a clear accent at an edge makes one. */
+static const double EDGE_PROMINENCE_FACTOR = 2.0;
 static const int MAX_SEGMENT_COUNT = 10000;
 /* The range that min_prominence_fraction applies to: RANGE_HIGH_PERCENTILE
  * minus RANGE_LOW_PERCENTILE of the voiced frames of the active region. */
@@ -104,6 +109,7 @@ typedef struct candidate {
   double height;
   double prominence;
   int keep;
+  int edge;          /* 1: the first or last frame's peak */
 } candidate;
 
 /* Higher first; equal heights: earlier first. */
@@ -249,16 +255,16 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
   size_t count = 0;
   size_t start_peak = o.no_edge_peaks ? n : edge_maximum(x, n, +1);
   if (start_peak < n) {
-    c[count++] = (candidate){start_peak, x[start_peak], edge_prominence(x, n, start_peak, +1, lowest), 1};
+    c[count++] = (candidate){start_peak, x[start_peak], edge_prominence(x, n, start_peak, +1, lowest), 1, 1};
   }
   size_t interior = local_maxima(x, n, maxima);
   for (size_t i = 0; i < interior; i++) {
     if (start_peak < n && maxima[i] <= start_peak) continue;
-    c[count++] = (candidate){maxima[i], x[maxima[i]], prominence(x, n, maxima[i]), 1};
+    c[count++] = (candidate){maxima[i], x[maxima[i]], prominence(x, n, maxima[i]), 1, 0};
   }
   size_t end_peak = o.no_edge_peaks ? n : edge_maximum(x, n, -1);
   if (end_peak < n && (count == 0 || end_peak > c[count - 1].frame)) {
-    c[count++] = (candidate){end_peak, x[end_peak], edge_prominence(x, n, end_peak, -1, lowest), 1};
+    c[count++] = (candidate){end_peak, x[end_peak], edge_prominence(x, n, end_peak, -1, lowest), 1, 1};
   }
   /* In frames, at most the region's length plus one (which keeps one peak). */
   size_t distance = (size_t)llround(fmin(o.min_distance_s / contour->hop_s, (double)n + 1.0));
@@ -268,7 +274,8 @@ intomo_status intomo_segment_find(const intomo_contour *contour,
   /* The eligible peaks, most prominent first. */
   size_t eligible = 0;
   for (size_t i = 0; i < count; i++) {
-    if (c[i].keep && (o.segment_count > 0 || c[i].prominence >= threshold)) order[eligible++] = &c[i];
+    const double needed = c[i].edge ? EDGE_PROMINENCE_FACTOR * threshold : threshold;
+    if (c[i].keep && (o.segment_count > 0 || c[i].prominence >= needed)) order[eligible++] = &c[i];
   }
   qsort(order, eligible, sizeof *order, by_prominence);
   size_t min_frames = (size_t)ceil(fmin(o.min_segment_s / contour->hop_s, (double)n + 1.0) - 1e-9);

@@ -19,8 +19,9 @@
  *   lowest value (the voice comes out of, and goes into, silence, and the hand
  *   starts and ends at rest), so it is the height above the lowest point
  *   between the edge and higher ground inside the region (or the other edge).
- *   Interior peaks keep scipy's prominence exactly. no_edge_peaks = 1 gives
- *   scipy's rule back.
+ *   An edge peak must reach twice the threshold: voices often begin high and
+ *   fall (a phrase's declination) with no accent there. Interior peaks keep
+ *   scipy's prominence exactly. no_edge_peaks = 1 gives scipy's rule back.
  * - Robust range. min_prominence_fraction applies to P98 - P2 of the voiced
  *   frames of the active region (frames of weight 1; every frame of the
  *   region when fewer than two), no longer to the highest minus the lowest
