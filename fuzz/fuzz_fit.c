@@ -21,9 +21,13 @@
  *   byte 15  N for mode 2 (1 .. 6), the via count for mode 3 (0 .. 6)
  *   byte 16..21 via-point times as fractions of the duration (unsorted ones
  *            and ones too close must be rejected)
- *   byte 22  bits 0..1 clip fps choice; bit 2 a longer arm (0.45 m + 0.45 m)
+ *   byte 22  bits 0..1 clip fps choice; bit 2 a longer arm (0.45 m + 0.45 m);
+ *            bits 3..5 knot spacing choice
  *   byte 23,24 active region start and end fractions (byte 0 bit 6)
- *   byte 25  reserved
+ *   byte 25  bits 0..1 knot mode (auto, none, N per segment, an unknown
+ *            value); bits 2..3 lead (auto, fixed from bits 4..7, fixed 0,
+ *            an unknown value); bits 4..7 knots per segment choice and the
+ *            fixed leads' choice
  *   rest     the feature, one byte a frame (uint8 -> 0 .. 12), 2 .. 600 frames
  * The solver's time budget is 1 s so that one input stays well inside
  * libFuzzer's -timeout. A broken contract traps. */
@@ -56,6 +60,15 @@ static const double JERK_WEIGHTS[16] = {0.0,  0.0,  1e-8, 1e-7, 1e-6, 1e-5, 1e-4
 static const double EPSILONS[16] = {0.0,  0.0,  0.0,  0.0, 1e-6, 1e-5, 1e-4, 1e-3,
                                     1e-2, 0.1,  1.0,  1e-12, 1e3, -1e-4, NAN, INFINITY};
 static const double FPS[4] = {0.0, 24.0, 30.0, 120.0};
+/* 0: the default; 0.005 and 100 are outside 0.01 .. 60 s. */
+static const double KNOT_SPACINGS_S[8] = {0.0, 0.01, 0.03, 0.2, 1.0, 0.005, 100.0, NAN};
+static const intomo_knot_mode KNOT_MODES[4] = {INTOMO_KNOTS_AUTO, INTOMO_KNOTS_NONE,
+                                               INTOMO_KNOTS_COUNT, (intomo_knot_mode)9};
+/* 0 and 1001 must be rejected. */
+static const int KNOTS_PER_SEGMENT[16] = {0, 1, 2, 3, 4, 5, 8, 10, 20, 50, 100, 1000, 1001, -1, 7, 1};
+/* Index 12.. are outside 0 .. 10 s. */
+static const double LEADS_S[16] = {0.0, 0.005, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5,
+                                   1.0, 2.0,   10.0, 0.15, 11.0, -0.1, NAN, INFINITY};
 
 static int cmp_double(const void *a, const void *b) {
   double x = *(const double *)a, y = *(const double *)b;
@@ -165,6 +178,16 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   fit.speed_epsilon_m_per_s = EPSILONS[h[2] >> 4];
   fit.max_iterations = h[3] == 0 ? 0 : h[3] == 255 ? -1 : 1 + h[3] % 40;
   fit.max_solve_time_s = 1.0;
+  fit.knots = KNOT_MODES[h[25] & 3];
+  fit.knots_per_segment = KNOTS_PER_SEGMENT[h[25] >> 4];
+  fit.knot_spacing_s = KNOT_SPACINGS_S[(h[22] >> 3) & 7];
+  static const intomo_lead_mode LEAD_MODES[4] = {INTOMO_LEAD_AUTO, INTOMO_LEAD_FIXED,
+                                                 INTOMO_LEAD_FIXED, (intomo_lead_mode)5};
+  fit.lead = LEAD_MODES[(h[25] >> 2) & 3];
+  if (((h[25] >> 2) & 3) == 1) {
+    fit.lead_in_s = LEADS_S[h[25] >> 4];
+    fit.lead_out_s = LEADS_S[(h[25] >> 4) ^ 5];
+  }
 
   intomo_fit_endpoints endpoints;
   intomo_fit_endpoints_default(&endpoints);
@@ -235,9 +258,30 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
                status == INTOMO_ERR_NO_MEMORY);
   } else {
     FUZZ_CHECK(intomo_trajectory_check(&trajectory, &err) == INTOMO_OK);
-    FUZZ_CHECK(trajectory.knot_count == via_count + 2);
+    FUZZ_CHECK(report.knot_count == trajectory.knot_count && report.knots != NULL);
+    FUZZ_CHECK(report.via_count == via_count);
+    FUZZ_CHECK(trajectory.knot_count >= via_count + 2);
+    FUZZ_CHECK(trajectory.knot_count == via_count + 2 + report.shape_knot_count +
+                                            (report.lead_in_s > 0.0) + (report.lead_out_s > 0.0));
+    if (fit.knots == INTOMO_KNOTS_NONE)
+      FUZZ_CHECK(report.shape_knot_count == 0 &&
+                 (fit.lead != INTOMO_LEAD_AUTO ||
+                  (report.lead_in_s == 0.0 && report.lead_out_s == 0.0)));
     FUZZ_CHECK(report.segment_count == via_count + 1 && report.segments != NULL);
-    const intomo_knot *first = &trajectory.knots[0], *last = &trajectory.knots[via_count + 1];
+    FUZZ_CHECK(report.lead_in_s >= 0.0 && report.lead_out_s >= 0.0 &&
+               report.lead_in_s + report.lead_out_s < report.duration_s);
+    FUZZ_CHECK(report.knots[0].kind == INTOMO_KNOT_START &&
+               report.knots[report.knot_count - 1].kind == INTOMO_KNOT_END);
+    for (size_t i = 0, v = 0; i < report.knot_count; i++) {
+      FUZZ_CHECK(report.knots[i].time_s == trajectory.knots[i].time_s);
+      if (report.knots[i].kind != INTOMO_KNOT_VIA) continue;
+      FUZZ_CHECK(v < via_count &&
+                 fabs(report.knots[i].time_s - (report.lead_in_s + via_times[v])) <=
+                     1e-9 * (1.0 + report.duration_s));
+      v++;
+    }
+    const intomo_knot *first = &trajectory.knots[0];
+    const intomo_knot *last = &trajectory.knots[trajectory.knot_count - 1];
     for (int d = 0; d < 3; d++) {
       FUZZ_CHECK(first->position_m[d] == endpoints.start_m[d]);
       FUZZ_CHECK(first->velocity_m_per_s[d] == endpoints.start_velocity_m_per_s[d]);

@@ -38,6 +38,10 @@ static const size_t MAX_KNOTS = 2000000;
  * times this (seconds^4: the prior's time scale is jerk_weight^(1/4) s). */
 static const double SHAPE_JERK_REFERENCE_S4 = 1.0;
 enum { REPORT_STEPS_PER_SEGMENT_MIN = 200 };
+/* The report samples each piece at least this often per contour frame, with
+ * at least and at most so many steps. */
+static const double REPORT_SAMPLES_PER_FRAME = 2.0;
+enum { REPORT_STEPS_PER_PIECE_MIN = 16, REPORT_STEPS_PER_PIECE_MAX = 100000 };
 
 void intomo_fit_endpoints_default(intomo_fit_endpoints *out) {
   /* Origin on the floor below the middle of the seat, +Y up, facing +Z; the
@@ -322,12 +326,12 @@ static size_t shape_knots_in(const intomo_fit_options *o, double h, double min_g
  * a lead-out), end. via times count from the onset. */
 static intomo_status plan_knots(const intomo_fit_options *o, const double *via, size_t via_count,
                                 double voice_s, double lead_in_s, double lead_out_s,
-                                double min_gap_s, knot_plan *plan, intomo_error *err) {
+                                double shape_gap_s, knot_plan *plan, intomo_error *err) {
   memset(plan, 0, sizeof *plan);
   size_t count = 2 + (lead_in_s > 0.0) + (lead_out_s > 0.0) + via_count;
   for (size_t i = 0; i <= via_count; i++) {
     const double a = i == 0 ? 0.0 : via[i - 1], b = i == via_count ? voice_s : via[i];
-    count += shape_knots_in(o, b - a, min_gap_s);
+    count += shape_knots_in(o, b - a, shape_gap_s);
     if (count > MAX_KNOTS)
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                               "fit: more than %zu knots; give --knots none or a wider spacing",
@@ -348,7 +352,7 @@ static intomo_status plan_knots(const intomo_fit_options *o, const double *via, 
   }
   for (size_t i = 0; i <= via_count; i++) {
     const double a = i == 0 ? 0.0 : via[i - 1], b = i == via_count ? voice_s : via[i];
-    const size_t shapes = shape_knots_in(o, b - a, min_gap_s);
+    const size_t shapes = shape_knots_in(o, b - a, shape_gap_s);
     for (size_t q = 1; q <= shapes; q++) {
       plan->time_s[n] = lead_in_s + a + (b - a) * (double)q / (double)(shapes + 1);
       plan->kind[n++] = INTOMO_KNOT_SHAPE;
@@ -497,23 +501,31 @@ static intomo_status fill_report(const intomo_contour *c, const intomo_fit_endpo
   r->rms_m_per_s = weight_sum > 0.0 ? sqrt(residual_sum / weight_sum) : 0.0;
   r->r_squared = total_sum > 0.0 ? 1.0 - residual_sum / total_sum : 0.0;
 
-  /* Path length, peaks: dense sampling of every segment. */
-  size_t steps = s->count * 4;
-  if (steps < REPORT_STEPS_PER_SEGMENT_MIN * r->segment_count)
-    steps = REPORT_STEPS_PER_SEGMENT_MIN * r->segment_count;
-  double previous_speed = 0.0;
-  for (size_t i = 0; i <= steps; i++) {
-    intomo_trajectory_sample at;
-    double time = r->duration_s * (double)i / (double)steps;
-    intomo_trajectory_eval(t, time, &at);
-    double speed = norm3(at.velocity_m_per_s), jerk = norm3(at.jerk_m_per_s3);
-    if (i > 0) r->path_length_m += 0.5 * (speed + previous_speed) * r->duration_s / (double)steps;
-    previous_speed = speed;
-    if (speed > r->peak_speed_m_per_s) {
-      r->peak_speed_m_per_s = speed;
-      r->peak_speed_time_s = time;
+  /* Path length, peaks: every piece sampled at both ends (the jerk peaks at
+   * a knot or inside, the speed anywhere) and at least every half frame. */
+  const double frame_s = s->count > 1 ? (s->time_s[s->count - 1] - s->time_s[0]) /
+                                            (double)(s->count - 1)
+                                      : r->duration_s;
+  for (size_t i = 0; i + 1 < t->knot_count; i++) {
+    const double t0 = t->knots[i].time_s, h = t->knots[i + 1].time_s - t0;
+    const double wanted = ceil(REPORT_SAMPLES_PER_FRAME * h / frame_s);
+    const size_t steps = wanted < REPORT_STEPS_PER_PIECE_MIN ? REPORT_STEPS_PER_PIECE_MIN
+                         : wanted > REPORT_STEPS_PER_PIECE_MAX ? REPORT_STEPS_PER_PIECE_MAX
+                                                               : (size_t)wanted;
+    double previous_speed = 0.0;
+    for (size_t q = 0; q <= steps; q++) {
+      intomo_trajectory_sample at;
+      const double time = q == steps ? t->knots[i + 1].time_s : t0 + h * (double)q / (double)steps;
+      intomo_trajectory_eval(t, time, &at);
+      const double speed = norm3(at.velocity_m_per_s), jerk = norm3(at.jerk_m_per_s3);
+      if (q > 0) r->path_length_m += 0.5 * (speed + previous_speed) * h / (double)steps;
+      previous_speed = speed;
+      if (speed > r->peak_speed_m_per_s) {
+        r->peak_speed_m_per_s = speed;
+        r->peak_speed_time_s = time;
+      }
+      if (jerk > r->peak_jerk_m_per_s3) r->peak_jerk_m_per_s3 = jerk;
     }
-    if (jerk > r->peak_jerk_m_per_s3) r->peak_jerk_m_per_s3 = jerk;
   }
   for (size_t i = 0; i + 1 < t->knot_count; i++)
     r->jerk_integral_m2_per_s5 += intomo_trajectory_segment_jerk_integral(t, i);
@@ -589,8 +601,8 @@ intomo_status intomo_fit(const intomo_contour *contour, const intomo_fit_endpoin
   const double k = o.k_mode == INTOMO_K_FIXED ? o.k_value : distance / total_area;
 
   knot_plan plan;
-  status = plan_knots(&o, via_time_s, via_count, voice_s, lead_in_s, lead_out_s, min_gap_s, &plan,
-                      err);
+  status = plan_knots(&o, via_time_s, via_count, voice_s, lead_in_s, lead_out_s,
+                      MIN_SHAPE_GAP_HOPS * contour->hop_s * motion_per_audio, &plan, err);
   if (status == INTOMO_OK) status = intomo_trajectory_create(plan.count, trajectory, err);
   double *lambda = status == INTOMO_OK ? malloc((plan.count - 1) * sizeof(double)) : NULL;
   if (status == INTOMO_OK && !lambda)

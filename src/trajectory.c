@@ -16,16 +16,19 @@ static const double HERMITE_COEFFICIENTS[6][6] = {
     {0.0, 0.0, 0.0, 10.0, -15.0, 6.0},
 };
 
+/* n! / (n - d)!, the factor d derivatives bring down from s^n. */
+static const double FALLING_FACTORIAL[4][6] = {
+    {1, 1, 1, 1, 1, 1}, {0, 1, 2, 3, 4, 5}, {0, 0, 2, 6, 12, 20}, {0, 0, 0, 6, 24, 60}};
+
 intomo_status intomo_hermite_weights(double s, int derivative, double weights[6]) {
   if (derivative < 0 || derivative > 3 || !weights) return INTOMO_ERR_INVALID_ARGUMENT;
+  double powers[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}; /* s^(n - derivative) at n */
+  powers[derivative] = 1.0;
+  for (int n = derivative + 1; n <= 5; n++) powers[n] = powers[n - 1] * s;
   for (int b = 0; b < 6; b++) {
-    double sum = 0.0, power = 1.0;
-    for (int n = derivative; n <= 5; n++) {
-      double factor = 1.0; /* n! / (n - derivative)! */
-      for (int k = 0; k < derivative; k++) factor *= (double)(n - k);
-      sum += HERMITE_COEFFICIENTS[b][n] * factor * power;
-      power *= s;
-    }
+    double sum = 0.0;
+    for (int n = derivative; n <= 5; n++)
+      sum += HERMITE_COEFFICIENTS[b][n] * FALLING_FACTORIAL[derivative][n] * powers[n];
     weights[b] = sum;
   }
   return INTOMO_OK;
@@ -97,7 +100,7 @@ static void segment_derivative(const intomo_knot *k0, const intomo_knot *k1, dou
   const double h = k1->time_s - k0->time_s;
   double w[6];
   intomo_hermite_weights(s, n, w);
-  const double scale = 1.0 / pow(h, n);
+  const double scale = n == 0 ? 1.0 : n == 1 ? 1.0 / h : n == 2 ? 1.0 / (h * h) : 1.0 / (h * h * h);
   for (int d = 0; d < 3; d++) {
     out[d] = scale * (w[0] * k0->position_m[d] + w[1] * h * k0->velocity_m_per_s[d] +
                       w[2] * h * h * k0->acceleration_m_per_s2[d] +
