@@ -310,6 +310,7 @@ static void write_options(json_writer *w, const intomo_report_context *c,
              segment.min_prominence_fraction);
   json_exact(w, "min_distance_s", segment.min_distance_s);
   json_exact(w, "min_segment_s", segment.min_segment_s);
+  json_bool(w, "edge_peaks", !segment.no_edge_peaks);
   json_close(w, '}');
 }
 

@@ -397,7 +397,7 @@ static void test_defaults(const fixture *f) {
   CHECK_CONTAINS(s, "\"min_prominence\": 1,");
   CHECK_CONTAINS(s, "\"min_prominence_fraction\": 0.15,");
   CHECK_CONTAINS(s, "\"min_distance_s\": 0.15,");
-  CHECK_CONTAINS(s, "\"min_segment_s\": 0.1\n");
+  CHECK_CONTAINS(s, "\"min_segment_s\": 0.1,\n    \"edge_peaks\": true\n");
   CHECK_CONTAINS(s, "\"segments\": [],");
   CHECK(array_length(s, "segments") == 0);
   CHECK_CONTAINS(s, "\"via_points\": [],");

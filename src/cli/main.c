@@ -83,7 +83,12 @@ static const char USAGE[] =
     "segment options (fit and segment):\n"
     "  --min-prominence X     a peak must rise X semitones (dB for loudness) above\n"
     "                         the valleys around it (default 1.0) ...\n"
-    "  --min-prominence-fraction F  ... and F of the contour's range (default 0.15)\n"
+    "  --min-prominence-fraction F  ... and F of the contour's robust range, P98 - P2\n"
+    "                         of the voiced frames (default 0.15)\n"
+    "  --no-edge-peaks        never take the first or last frame as a peak (by default\n"
+    "                         a voice that starts on an accent and falls, or ends\n"
+    "                         rising to one, has a peak there if it is twice as\n"
+    "                         prominent as the threshold)\n"
     "  --min-distance S       peaks at least S seconds apart (default 0.15)\n"
     "  --min-segment S        no segment shorter than S seconds (default 0.10)\n"
     "\n"
@@ -236,6 +241,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       takes_value = 0;
     } else if (strcmp(arg, "--whole-span") == 0) {
       o->contour.longest_stretch = 0; /* the default since the whole utterance is */
+      takes_value = 0;
+    } else if (strcmp(arg, "--no-edge-peaks") == 0) {
+      o->segment.no_edge_peaks = 1;
       takes_value = 0;
     } else if (strcmp(arg, "--longest-stretch") == 0) {
       o->contour.longest_stretch = 1;
