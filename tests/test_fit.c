@@ -293,7 +293,273 @@ static void test_budget(void) {
   free(feature);
 }
 
+/* R^2 of the fit's speed against a clean target (per HOP_S frame of the
+ * voice, after the lead-in), the target scaled to the same area. */
+static double speed_r_squared(const intomo_trajectory *t, const intomo_fit_report *r,
+                              const double *clean, size_t n) {
+  double area_hand = 0.0, area_clean = 0.0;
+  double *hand = malloc(n * sizeof(double));
+  for (size_t j = 0; j < n; j++) {
+    intomo_trajectory_sample at;
+    intomo_trajectory_eval(t, r->lead_in_s + (double)j * HOP_S, &at);
+    hand[j] = sqrt(at.velocity_m_per_s[0] * at.velocity_m_per_s[0] +
+                   at.velocity_m_per_s[1] * at.velocity_m_per_s[1] +
+                   at.velocity_m_per_s[2] * at.velocity_m_per_s[2]);
+    area_hand += hand[j];
+    area_clean += clean[j];
+  }
+  double mean = 0.0, residual = 0.0, total = 0.0;
+  for (size_t j = 0; j < n; j++) mean += clean[j] * area_hand / area_clean / (double)n;
+  for (size_t j = 0; j < n; j++) {
+    const double want = clean[j] * area_hand / area_clean;
+    residual += (want - hand[j]) * (want - hand[j]);
+    total += (want - mean) * (want - mean);
+  }
+  free(hand);
+  return 1.0 - residual / total;
+}
+
+/* A smooth step from 0 to 1 between a and b. */
+static double smooth_step(double t, double a, double b) {
+  if (t <= a) return 0.0;
+  if (t >= b) return 1.0;
+  const double u = (t - a) / (b - a);
+  return u * u * (3.0 - 2.0 * u);
+}
+
+/* The knots: start, shape knots at most knot_spacing_s apart, the via-point,
+ * end; N per segment with INTOMO_KNOTS_COUNT; the report's kinds match the
+ * trajectory's knots. */
+static void test_knot_plan(void) {
+  enum { N = 161 };
+  double feature[N];
+  for (int i = 0; i < N; i++) {
+    double time = i * HOP_S;
+    feature[i] = time < 0.6 ? bell_speed(time, 0.6) : 1.5 * bell_speed(time - 0.6, 1.0);
+  }
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  const double via[1] = {0.6};
+  intomo_fit_options o = {0};
+  intomo_trajectory t;
+  intomo_fit_report r;
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.knot_count == t.knot_count && r.knots != NULL);
+  CHECK(r.segment_count == 2 && r.via_count == 1);
+  /* The voice starts and ends at rest: no lead. */
+  CHECK(r.lead_in_s == 0.0 && r.lead_out_s == 0.0);
+  /* ceil(0.6 / 0.08) - 1 = 7 and ceil(1.0 / 0.08) - 1 = 12 shape knots. */
+  CHECK(r.shape_knot_count == 19 && t.knot_count == 22);
+  double widest = 0.0;
+  size_t vias = 0;
+  for (size_t i = 0; r.knots && i < r.knot_count; i++) {
+    CHECK(r.knots[i].time_s == t.knots[i].time_s);
+    if (i > 0) widest = fmax(widest, t.knots[i].time_s - t.knots[i - 1].time_s);
+    if (r.knots[i].kind == INTOMO_KNOT_VIA) {
+      vias++;
+      CHECK_NEAR(t.knots[i].time_s, 0.6, 1e-12);
+    }
+  }
+  CHECK(vias == 1 && widest <= 0.08 + 1e-12);
+  CHECK(r.knots && r.knots[0].kind == INTOMO_KNOT_START && r.knots[21].kind == INTOMO_KNOT_END);
+  CHECK(r.segments && r.segments[0].end_s == 0.6 && r.segments[1].start_s == 0.6 &&
+        r.segments[1].end_s == r.duration_s);
+  CHECK(r.r_squared >= 0.99);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  o.knots = INTOMO_KNOTS_COUNT;
+  o.knots_per_segment = 3;
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.shape_knot_count == 6 && t.knot_count == 9);
+  CHECK(t.knots[2].time_s > 0.29 && t.knots[2].time_s < 0.31); /* 0.6 / 4 * 2 */
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  o.knots_per_segment = 0;
+  intomo_error err;
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, &o, &t, &r, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_CONTAINS(err.message, "knots per segment");
+  intomo_contour_destroy(&c);
+}
+
+/* A flat-topped accent (a Fujisaki accent command): one quintic is a bell,
+ * shape knots follow the plateau. */
+static void test_plateau(void) {
+  enum { N = 121 };
+  double feature[N];
+  for (int i = 0; i < N; i++) {
+    double time = i * HOP_S;
+    feature[i] = 0.3 + 6.0 * smooth_step(time, 0.1, 0.3) * (1.0 - smooth_step(time, 0.9, 1.1));
+  }
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_fit_options none = {0}, shaped = {0};
+  none.knots = INTOMO_KNOTS_NONE;
+  intomo_trajectory t;
+  intomo_fit_report r;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &none, &t, &r, NULL), INTOMO_OK);
+  const double bell = r.r_squared;
+  CHECK(bell < 0.9);
+  CHECK(r.iterations <= 2); /* nothing is free: the bell is fixed */
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &shaped, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.r_squared >= 0.97);
+  CHECK(speed_r_squared(&t, &r, feature, N) >= 0.97);
+  fprintf(stderr, "plateau: R^2 %.3f with one quintic, %.3f with shape knots\n", bell,
+          r.r_squared);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  intomo_contour_destroy(&c);
+}
+
+/* A voice that starts at its peak and falls: the hand starts before it (a
+ * lead-in of the whole 0.3 s), the sync is kept, and the fit follows; without
+ * the lead it cannot. */
+static void test_lead(void) {
+  enum { N = 101 };
+  double feature[N];
+  for (int i = 0; i < N; i++) feature[i] = 6.0 * (1.0 - smooth_step(i * HOP_S, 0.0, 0.9)) + 0.1;
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  c.time_s[0] = 0.25; /* the voice starts 0.25 s into the file */
+  for (int i = 1; i < N; i++) c.time_s[i] = 0.25 + i * HOP_S;
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_fit_options o = {0};
+  intomo_trajectory t;
+  intomo_fit_report r;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK_NEAR(r.lead_in_s, 0.3, 1e-12);
+  CHECK(r.lead_out_s == 0.0);
+  CHECK_NEAR(r.duration_s, 1.3, 1e-12);
+  CHECK_NEAR(r.active_start_s, 0.25 - 0.3, 1e-12);
+  CHECK(r.knots && r.knots[1].kind == INTOMO_KNOT_ONSET && r.knots[1].time_s == 0.3);
+  CHECK(r.r_squared >= 0.95);
+  /* At the onset the hand already moves at about the voice's speed. */
+  intomo_trajectory_sample at;
+  intomo_trajectory_eval(&t, r.lead_in_s, &at);
+  const double onset_speed = sqrt(at.velocity_m_per_s[0] * at.velocity_m_per_s[0] +
+                                  at.velocity_m_per_s[1] * at.velocity_m_per_s[1] +
+                                  at.velocity_m_per_s[2] * at.velocity_m_per_s[2]);
+  CHECK(onset_speed > 0.8 * r.k_m_per_s * feature[0]);
+  /* The target speed at motion time t is the voice's at audio time
+   * active_start_s + t: 0 in the lead, P's first frame at the onset. */
+  CHECK(intomo_fit_target_speed(&c, &r, 0.1) == 0.0);
+  CHECK_NEAR(intomo_fit_target_speed(&c, &r, 0.3), r.k_m_per_s * feature[0], 1e-9);
+  const double with_lead = r.r_squared;
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  o.lead = INTOMO_LEAD_FIXED; /* 0 and 0: none */
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.lead_in_s == 0.0 && r.duration_s == 1.0);
+  CHECK(r.r_squared < with_lead - 0.1);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  o.lead_in_s = 0.2;
+  o.lead_out_s = 0.1;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.lead_in_s == 0.2 && r.lead_out_s == 0.1);
+  CHECK(r.knots && r.knots[r.knot_count - 2].kind == INTOMO_KNOT_OFFSET);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  /* One quintic (--knots none): no lead by default, the paper's model. */
+  intomo_fit_options none = {0};
+  none.knots = INTOMO_KNOTS_NONE;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &none, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.lead_in_s == 0.0 && r.lead_out_s == 0.0 && t.knot_count == 2);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  /* A start velocity: the hand is moving already, no lead-in. */
+  e.start_velocity_m_per_s[2] = 0.3;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, NULL, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.lead_in_s == 0.0);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  intomo_contour_destroy(&c);
+}
+
+/* The dimensionless jerk of one rest-to-rest minimum-jerk reach is 720. */
+static void test_dimensionless_jerk(void) {
+  enum { N = 121 };
+  double feature[N];
+  for (int i = 0; i < N; i++) feature[i] = 3.0 * bell_speed(i * HOP_S, (N - 1) * HOP_S);
+  intomo_contour c;
+  make_contour(feature, N, &c);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_fit_options none = {0};
+  none.knots = INTOMO_KNOTS_NONE;
+  intomo_trajectory t;
+  intomo_fit_report r;
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &none, &t, &r, NULL), INTOMO_OK);
+  CHECK_NEAR(r.dimensionless_jerk, 720.0, 720.0 * 1e-9);
+  CHECK_NEAR(r.jerk_integral_m2_per_s5,
+             720.0 * r.straight_distance_m * r.straight_distance_m / pow(1.2, 5.0), 1e-9);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  /* With shape knots the bell is still a bell: hardly more jerk. */
+  CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, NULL, &t, &r, NULL), INTOMO_OK);
+  CHECK(r.dimensionless_jerk >= 720.0 * (1.0 - 1e-6) && r.dimensionless_jerk < 1.1 * 720.0);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  intomo_contour_destroy(&c);
+}
+
+/* A voice with vibrato and jitter on two accents: the shape knots follow the
+ * intonation without the tremble, so the motion has at most half the jerk of a
+ * chain with a knot every 100 ms, and follows the clean intonation better. */
+static void test_natural(void) {
+  enum { N = 201 };
+  double clean[N], voice[N];
+  unsigned state = 12345u;
+  for (int i = 0; i < N; i++) {
+    const double time = i * HOP_S;
+    clean[i] = 0.5 + 5.0 * smooth_step(time, 0.1, 0.35) * (1.0 - smooth_step(time, 0.7, 0.9)) +
+               4.0 * smooth_step(time, 1.0, 1.2) * (1.0 - smooth_step(time, 1.6, 1.9));
+    voice[i] = clean[i] + 0.3 * sin(2.0 * M_PI * 5.5 * time) + chain_uniform(&state, -0.15, 0.15);
+    if (voice[i] < 0.0) voice[i] = 0.0;
+  }
+  intomo_contour c;
+  make_contour(voice, N, &c);
+  intomo_segmentation s;
+  CHECK_STATUS(intomo_segment_find(&c, NULL, &s, NULL), INTOMO_OK);
+  CHECK(s.peak_count == 2);
+  double via[1] = {0.95};
+  if (s.valley_count == 1) intomo_segment_via_times(&s, &c, 1.0, via);
+  intomo_fit_endpoints e;
+  intomo_fit_endpoints_default(&e);
+  intomo_trajectory t;
+  intomo_fit_report r;
+  CHECK_STATUS(intomo_fit(&c, &e, via, 1, NULL, &t, &r, NULL), INTOMO_OK);
+  const double jerk = r.dimensionless_jerk, fidelity = speed_r_squared(&t, &r, clean, N);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  double grid[19];
+  for (int i = 0; i < 19; i++) grid[i] = 0.1 * (i + 1);
+  intomo_fit_options none = {0};
+  none.knots = INTOMO_KNOTS_NONE;
+  CHECK_STATUS(intomo_fit(&c, &e, grid, 19, &none, &t, &r, NULL), INTOMO_OK);
+  const double chain_jerk = r.dimensionless_jerk, chain_fidelity = speed_r_squared(&t, &r, clean, N);
+  fprintf(stderr, "natural: jerk %.4g (chain every 100 ms %.4g), R^2 against the clean "
+          "intonation %.3f (chain %.3f)\n", jerk, chain_jerk, fidelity, chain_fidelity);
+  CHECK(jerk <= 0.5 * chain_jerk);
+  CHECK(fidelity >= 0.95 && fidelity >= chain_fidelity);
+  intomo_fit_report_destroy(&r);
+  intomo_trajectory_destroy(&t);
+  intomo_segmentation_destroy(&s);
+  intomo_contour_destroy(&c);
+}
+
 int main(void) {
+  test_knot_plan();
+  test_plateau();
+  test_lead();
+  test_dimensionless_jerk();
+  test_natural();
   test_budget();
   test_chains();
   test_recovers_minimum_jerk();
