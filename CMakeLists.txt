@@ -44,6 +44,8 @@ add_library(intomo STATIC
   src/rig.c
   src/export.c
   src/gltf_write.cc
+  src/character.c
+  src/gltf_character.cc
   src/text.c
   src/plot.c
   src/report.c)

@@ -12,6 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "gltf_character.h"
 #include "gltf_write.h"
 #include "text.h"
 
@@ -73,6 +74,49 @@ static int has_extension(const char *path, const char *extension) {
   return n > e && strcasecmp(path + n - e, extension) == 0 && path[n - e - 1] != '/';
 }
 
+/* The character's clip: the arm posed at every key, the extras, their file
+ * plus the animation. */
+static intomo_status character_clip(const intomo_trajectory *trajectory,
+                                    const intomo_fit_report *report,
+                                    const intomo_clip_options *options, const double *times,
+                                    size_t key_count, intomo_gltf_format format,
+                                    const char *bin_uri, intomo_bytes *gltf, intomo_bytes *bin,
+                                    intomo_error *err) {
+  double *rotations = malloc(8 * key_count * sizeof(double));
+  if (!rotations) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
+  intomo_status status =
+      intomo_character_pose_path(options->character, trajectory, times, key_count, rotations, err);
+  intomo_text extras = {0};
+  if (status == INTOMO_OK) {
+    const double fps = intomo_clip_fps_resolve(options->fps);
+    intomo_text_append(&extras, "{\"intomo\": {\"version\": \"%s\", \"duration_s\": %.9g, "
+                       "\"fps\": %.9g, \"frame_start\": 0, \"frame_end\": %.9g, "
+                       "\"r_squared\": %.9g, \"k_m_per_s\": %.9g, \"active_start_s\": %.9g, "
+                       "\"audio_per_motion_s\": %.9g}}",
+                       intomo_version(), report->duration_s, fps, report->duration_s * fps,
+                       isfinite(report->r_squared) ? report->r_squared : 0.0,
+                       isfinite(report->k_m_per_s) ? report->k_m_per_s : 0.0,
+                       report->active_start_s, report->audio_per_motion_s);
+    intomo_bytes text = {0};
+    status = intomo_text_finish(&extras, "glTF", &text, err);
+    char *extras_json = status == INTOMO_OK ? malloc(text.size + 1) : NULL;
+    if (status == INTOMO_OK && !extras_json)
+      status = intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
+    if (status == INTOMO_OK) {
+      memcpy(extras_json, text.data, text.size);
+      extras_json[text.size] = '\0';
+      const intomo_character_clip clip = {key_count, times, rotations, options->animation_name,
+                                          extras_json};
+      status = intomo_character_write(options->character, &clip, format, bin_uri, gltf, bin,
+                                      NULL, 0, err);
+    }
+    free(extras_json);
+    intomo_bytes_destroy(&text);
+  }
+  free(rotations);
+  return status;
+}
+
 intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
                                         const intomo_fit_endpoints *endpoints,
                                         const intomo_fit_report *report,
@@ -93,6 +137,12 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
   status = intomo_clip_key_times(intomo_trajectory_duration_s(trajectory),
                                  options ? options->fps : 0.0, &times, &key_count, err);
   if (status != INTOMO_OK) return status;
+  if (options && options->character) {
+    status = character_clip(trajectory, report, options, times, key_count, format, bin_uri, gltf,
+                            bin, err);
+    free(times);
+    return status;
+  }
   /* The via-points: the report's knots of that kind, or, for a report
    * without knot kinds, every interior knot. */
   const int kinds = report->knots && report->knot_count == trajectory->knot_count;
@@ -226,7 +276,7 @@ intomo_status intomo_clip_format_for_path(const char *path, intomo_gltf_format *
                                           intomo_error *err) {
   if (!path || !*path)
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "no clip path given");
-  if (has_extension(path, ".glb")) *format = INTOMO_GLTF_BINARY;
+  if (has_extension(path, ".glb") || has_extension(path, ".vrm")) *format = INTOMO_GLTF_BINARY;
   else if (has_extension(path, ".gltf")) *format = INTOMO_GLTF_TEXT;
   else
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,

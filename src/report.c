@@ -422,6 +422,58 @@ static void write_peaks_and_valleys(json_writer *w, const intomo_segmentation *g
   json_close(w, ']');
 }
 
+static const char *character_format_name(intomo_character_format f) {
+  switch (f) {
+    case INTOMO_CHARACTER_GLB: return "glb";
+    case INTOMO_CHARACTER_GLTF: return "gltf";
+    case INTOMO_CHARACTER_VRM0: return "vrm0";
+    case INTOMO_CHARACTER_VRM1: return "vrm1";
+  }
+  return NULL;
+}
+
+/* The character the clip animates: the file, the joints it drove (names and
+ * node indices), how they were found, the animation, units and scale. */
+static void write_character(json_writer *w, const intomo_report_context *c) {
+  const intomo_character *ch = c->character;
+  json_open(w, "character", '{', 0);
+  json_string(w, "file", c->character_name);
+  json_string(w, "format", character_format_name(ch->format));
+  json_open(w, "arm", '{', 1);
+  json_string(w, "side", ch->side == INTOMO_ARM_LEFT ? "left" : "right");
+  json_string(w, "upper", ch->nodes[ch->upper_arm].name);
+  json_string(w, "forearm", ch->nodes[ch->forearm].name);
+  if (ch->hand < ch->node_count)
+    json_string(w, "hand", ch->nodes[ch->hand].name);
+  else
+    json_null(w, "hand");
+  json_close(w, '}');
+  json_open(w, "arm_nodes", '{', 1);
+  json_integer(w, "upper", (long long)ch->upper_arm);
+  json_integer(w, "forearm", (long long)ch->forearm);
+  if (ch->hand < ch->node_count)
+    json_integer(w, "hand", (long long)ch->hand);
+  else
+    json_null(w, "hand");
+  json_close(w, '}');
+  json_string(w, "found_by", ch->found_by);
+  json_string(w, "animation", c->animation_name);
+  json_string(w, "units", "m");
+  json_number(w, "scale", ch->scale);
+  json_number(w, "upper_arm_m", ch->upper_arm_m);
+  json_number(w, "forearm_m", ch->forearm_m);
+  json_number(w, "height_m", ch->height_m);
+  json_vector(w, "shoulder_m", ch->shoulder_m);
+  json_vector(w, "wrist_m", ch->wrist_m);
+  json_vector(w, "up", ch->up);
+  json_vector(w, "forward", ch->forward);
+  if (ch->warning[0])
+    json_string(w, "warning", ch->warning);
+  else
+    json_null(w, "warning");
+  json_close(w, '}');
+}
+
 intomo_status intomo_report_json(const intomo_fit_report *report,
                                  const intomo_segmentation *segmentation,
                                  const double *via_time_s, size_t via_count,
@@ -469,6 +521,7 @@ intomo_status intomo_report_json(const intomo_fit_report *report,
   json_open(&w, NULL, '{', 0);
   json_string(&w, "intomo_version", intomo_version());
   if (context) write_input(&w, context);
+  if (context && context->character && context->character->nodes) write_character(&w, context);
   write_options(&w, context, report);
   write_fit(&w, report);
   write_segments(&w, report);

@@ -94,12 +94,12 @@ intomo_status intomo_arm_solve(const intomo_arm *arm, const double wrist_m[3],
   const double distance = normalise3(a);
   const double reach = l1 + l2, inner = fabs(l1 - l2);
   if (distance > reach + REACH_TOLERANCE_M)
-    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+    return intomo_error_set(err, INTOMO_ERR_OUT_OF_REACH,
                             "the hand would be %.3f m from the shoulder, beyond the arm's reach "
                             "of %.3f m",
                             distance, reach);
   if (distance < inner - REACH_TOLERANCE_M || !(distance > 0.0))
-    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+    return intomo_error_set(err, INTOMO_ERR_OUT_OF_REACH,
                             "the hand would be %.3f m from the shoulder, nearer than the arm "
                             "can fold (%.3f m)",
                             distance, inner);
@@ -153,9 +153,10 @@ intomo_status intomo_arm_solve_path(const intomo_arm *arm, const intomo_trajecto
     intomo_trajectory_sample at;
     intomo_trajectory_eval(trajectory, time_s[i], &at);
     intomo_error inner;
-    if (intomo_arm_solve(arm, at.position_m, &poses[i], &inner) != INTOMO_OK)
-      return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "at %.3f s of the motion, %s",
-                              time_s[i], inner.message);
+    const intomo_status solved = intomo_arm_solve(arm, at.position_m, &poses[i], &inner);
+    if (solved != INTOMO_OK)
+      return intomo_error_set(err, solved, "at %.3f s of the motion, %s", time_s[i],
+                              inner.message);
     if (i == 0) continue;
     double *quaternions[2] = {poses[i].shoulder_rotation, poses[i].elbow_rotation};
     const double *previous[2] = {poses[i - 1].shoulder_rotation, poses[i - 1].elbow_rotation};

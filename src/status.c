@@ -20,6 +20,8 @@ const char *intomo_status_str(intomo_status status) {
     case INTOMO_ERR_FIT: return "fit failed";
     case INTOMO_ERR_NO_MEMORY: return "out of memory";
     case INTOMO_ERR_INTERNAL: return "internal error";
+    case INTOMO_ERR_OUT_OF_REACH: return "out of the arm's reach";
+    case INTOMO_ERR_CHARACTER: return "unusable character";
   }
   return "unknown status";
 }

@@ -100,10 +100,10 @@ static void test_out_of_reach(void) {
   intomo_arm_pose p;
   intomo_error err;
   double far[3] = {arm.shoulder_m[0], arm.shoulder_m[1], arm.shoulder_m[2] + 0.7};
-  CHECK_STATUS(intomo_arm_solve(&arm, far, &p, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_STATUS(intomo_arm_solve(&arm, far, &p, &err), INTOMO_ERR_OUT_OF_REACH);
   CHECK_CONTAINS(err.message, "beyond the arm's reach of 0.580 m");
   double near[3] = {arm.shoulder_m[0], arm.shoulder_m[1], arm.shoulder_m[2] + 0.01};
-  CHECK_STATUS(intomo_arm_solve(&arm, near, &p, &err), INTOMO_ERR_INVALID_ARGUMENT);
+  CHECK_STATUS(intomo_arm_solve(&arm, near, &p, &err), INTOMO_ERR_OUT_OF_REACH);
   CHECK_CONTAINS(err.message, "nearer than the arm can fold");
   intomo_arm bad = arm;
   bad.forearm_m = 0.0;
@@ -158,7 +158,7 @@ static void test_path(void) {
   t.knots[1].position_m[2] = 1.5;
   intomo_error err;
   CHECK_STATUS(intomo_arm_solve_path(&arm, &t, times, N, poses, &err),
-               INTOMO_ERR_INVALID_ARGUMENT);
+               INTOMO_ERR_OUT_OF_REACH);
   CHECK_CONTAINS(err.message, "s of the motion");
   CHECK_CONTAINS(err.message, "beyond the arm's reach");
   intomo_trajectory_destroy(&t);

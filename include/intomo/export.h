@@ -4,6 +4,7 @@
 
 #include <stddef.h>
 
+#include "intomo/character.h"
 #include "intomo/contour.h"
 #include "intomo/fit.h"
 #include "intomo/rig.h"
@@ -38,7 +39,20 @@ typedef struct intomo_clip_options {
   const char *input_name;  /* written into the clip's extras; may be NULL */
   intomo_rig_kind rig;     /* default INTOMO_RIG_ARM */
   const intomo_arm *arm;   /* the arm; NULL: intomo_arm_default */
+  const intomo_character *character; /* a user's character (character.h): the
+                              clip is then their file plus one animation that
+                              turns the arm's upper arm and forearm joints so
+                              that the hand joint follows the trajectory; NULL:
+                              the built-in figure (rig and arm above) */
+  const char *animation_name; /* the added animation's name, default "Reach",
+                              made unique among the character's own */
 } intomo_clip_options;
+
+/* The name the character clip's animation gets for `wanted` (NULL: "Reach"):
+ * wanted, or wanted.1, wanted.2, ... when the character has an animation of
+ * that name. */
+void intomo_character_animation_name(const intomo_character *character, const char *wanted,
+                                     char *out, size_t size);
 
 /* The key rate a clip uses for `fps` (0: the default, 60). */
 double intomo_clip_fps_resolve(double fps);
@@ -50,8 +64,8 @@ intomo_status intomo_clip_key_times(double duration_s, double fps,
                                     double **times_s, size_t *count,
                                     intomo_error *err);
 
-/* The clip format a file name asks for: ".glb" (any case) binary, ".gltf"
- * text (JSON plus STEM.bin beside it). Any other ending is an
+/* The clip format a file name asks for: ".glb" or ".vrm" (any case)
+ * binary, ".gltf" text (JSON plus STEM.bin beside it). Any other ending is an
  * INTOMO_ERR_INVALID_ARGUMENT naming path. */
 intomo_status intomo_clip_format_for_path(const char *path, intomo_gltf_format *format,
                                           intomo_error *err);
@@ -61,7 +75,7 @@ intomo_status intomo_clip_format_for_path(const char *path, intomo_gltf_format *
  * target, Start, Path and ViaN markers and, with the arm rig, Torso, Head
  * and the joints Shoulder > Elbow > Wrist animated in rotation so that the
  * wrist is on the hand at every key (docs/clip.md). A key out of the arm's
- * reach is an INTOMO_ERR_INVALID_ARGUMENT naming its time. INTOMO_GLTF_BINARY
+ * reach is an INTOMO_ERR_OUT_OF_REACH naming its time. INTOMO_GLTF_BINARY
  * fills *gltf with a GLB and leaves *bin empty; INTOMO_GLTF_TEXT fills *gltf
  * with JSON whose buffer uri is bin_uri and *bin with that buffer. The caller owns both (intomo_bytes_destroy). */
 intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,

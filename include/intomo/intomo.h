@@ -9,6 +9,7 @@
 #include "intomo/trajectory.h"
 #include "intomo/fit.h"
 #include "intomo/rig.h"
+#include "intomo/character.h"
 #include "intomo/export.h"
 #include "intomo/plot.h"
 #include "intomo/report.h"

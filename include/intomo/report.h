@@ -6,6 +6,7 @@
 
 #include "intomo/contour.h"
 #include "intomo/export.h"
+#include "intomo/character.h"
 #include "intomo/fit.h"
 #include "intomo/segment.h"
 #include "intomo/status.h"
@@ -27,6 +28,9 @@ typedef struct intomo_report_context {
   const intomo_segment_options *segment_options; /* as given */
   const char *segments_mode;                     /* "auto", "count" or "via" */
   double fps;
+  const intomo_character *character;             /* NULL: the built-in figure */
+  const char *character_name;                    /* its file, as given */
+  const char *animation_name;                    /* the clip's animation */
 } intomo_report_context;
 
 /* The fit report as a JSON object: intomo version, input, options, every

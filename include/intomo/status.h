@@ -20,7 +20,9 @@ typedef enum intomo_status {
   INTOMO_ERR_NO_VOICE,         /* no usable voiced sound in the input */
   INTOMO_ERR_FIT,              /* the trajectory optimisation failed */
   INTOMO_ERR_NO_MEMORY,        /* an allocation failed or a size overflowed */
-  INTOMO_ERR_INTERNAL          /* a bug: an unexpected exception or state */
+  INTOMO_ERR_INTERNAL,         /* a bug: an unexpected exception or state */
+  INTOMO_ERR_OUT_OF_REACH,     /* a point of the path is beyond the arm's reach */
+  INTOMO_ERR_CHARACTER         /* a character file cannot be used (not glTF, no arm, ...) */
 } intomo_status;
 
 /* Size of the message buffer, including the terminating NUL. */

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 #include <time.h>
 
@@ -125,6 +126,14 @@ typedef struct cli_options {
   intomo_segment_options segment;
   intomo_decode_options decode;
   intomo_rig_kind rig;
+  int rig_given;           /* --rig, --shoulder, --upper-arm or --forearm given */
+  int start_given, target_given;
+  const char *character;   /* --character */
+  intomo_character_options character_options;
+  char arm_bones[3][INTOMO_JOINT_NAME_MAX];
+  const char *animation;   /* --animation */
+  const intomo_character *loaded; /* the character, once loaded (run_fit) */
+  char animation_name[300];       /* the name the clip's animation gets */
   intomo_arm arm;
   intomo_fit_endpoints endpoints;
   intomo_fit_options fit;
@@ -196,7 +205,7 @@ static int is_value_option(const char *arg) {
       "--f0-max", "--hop", "--max-gap", "--segments", "--rig", "--shoulder", "--upper-arm",
       "--forearm", "--max-duration", "--via", "--k", "--min-prominence",
       "--min-prominence-fraction", "--min-distance", "--min-segment", "--knots",
-      "--knot-spacing", "--lead"};
+      "--knot-spacing", "--lead", "--character", "--arm", "--arm-bones", "--animation"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
   return 0;
@@ -317,16 +326,50 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
         return fail("--k %s: expected area, free or a speed scale > 0 in m/s%s", value, "");
       }
     } else if (strcmp(arg, "--rig") == 0) {
+      o->rig_given = 1;
       if (strcmp(value, "arm") == 0) o->rig = INTOMO_RIG_ARM;
       else if (strcmp(value, "none") == 0) o->rig = INTOMO_RIG_NONE;
       else return fail("--rig %s: expected arm or none%s", value, "");
+    } else if (strcmp(arg, "--character") == 0) {
+      o->character = value;
+    } else if (strcmp(arg, "--animation") == 0) {
+      if (!*value || strlen(value) >= 256)
+        return fail("--animation %s: expected a name of 1 to 255 bytes%s", value, "");
+      o->animation = value;
+    } else if (strcmp(arg, "--arm") == 0) {
+      if (strcmp(value, "right") == 0) o->character_options.side = INTOMO_ARM_RIGHT;
+      else if (strcmp(value, "left") == 0) o->character_options.side = INTOMO_ARM_LEFT;
+      else return fail("--arm %s: expected right or left%s", value, "");
+    } else if (strcmp(arg, "--arm-bones") == 0) {
+      const char *cursor = value;
+      int count = 0;
+      for (; count < 3; count++) {
+        const char *comma = strchr(cursor, ',');
+        const size_t length = comma ? (size_t)(comma - cursor) : strlen(cursor);
+        if (length == 0 || length >= INTOMO_JOINT_NAME_MAX) break;
+        memcpy(o->arm_bones[count], cursor, length);
+        o->arm_bones[count][length] = '\0';
+        o->character_options.arm_bones[count] = o->arm_bones[count];
+        if (!comma) {
+          count++;
+          cursor = NULL;
+          break;
+        }
+        cursor = comma + 1;
+      }
+      if (cursor || count < 2)
+        return fail("--arm-bones %s: expected UPPER,FOREARM or UPPER,FOREARM,HAND (node names)%s",
+                    value, "");
     } else if (strcmp(arg, "--shoulder") == 0) {
+      o->rig_given = 1;
       if (!parse_vector(value, o->arm.shoulder_m))
         return fail("--shoulder %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--start") == 0) {
+      o->start_given = 1;
       if (!parse_vector(value, o->endpoints.start_m))
         return fail("--start %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--target") == 0) {
+      o->target_given = 1;
       if (!parse_vector(value, o->endpoints.target_m))
         return fail("--target %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--start-velocity") == 0) {
@@ -365,8 +408,10 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       if (!(number > 0.0)) return fail("--max-duration %s: must be greater than 0%s", value, "");
       o->decode.max_duration_s = number;
     } else if (strcmp(arg, "--upper-arm") == 0) {
+      o->rig_given = 1;
       o->arm.upper_arm_m = number;
     } else if (strcmp(arg, "--forearm") == 0) {
+      o->rig_given = 1;
       o->arm.forearm_m = number;
     } else if (strcmp(arg, "--max-gap") == 0) {
       if (!(number > 0.0)) return fail("--max-gap %s: must be greater than 0%s", value, "");
@@ -394,6 +439,13 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     return fail("%s (--shoulder, --upper-arm, --forearm)%s", arm_error.message, "");
   if (o->via_given && o->segment.segment_count > 0)
     return fail("--via and --segments %s: give one or the other%s", "N", "");
+  if (o->character && o->rig_given)
+    return fail("--character %s: --rig, --shoulder, --upper-arm and --forearm shape the built-in "
+                "figure; the character's own arm is used%s", o->character, "");
+  if (!o->character && (o->character_options.arm_bones[0] || o->animation ||
+                        o->character_options.side != INTOMO_ARM_RIGHT))
+    return fail("--arm, --arm-bones and --animation need --character HERO.glb|.gltf|.vrm%s%s",
+                "", "");
   if (!o->input) return fail("%s: no INPUT given (a path, or - for standard input)%s",
                              o->command, "");
   return 0;
@@ -565,16 +617,17 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
                              const input_info *info) {
   intomo_error err;
   intomo_output_set outputs = {0};
-  intomo_clip_options clip = {o->fps, input_name(o), o->rig, &o->arm};
+  intomo_clip_options clip = {o->fps, input_name(o), o->rig, &o->arm, o->loaded,
+                              o->animation_name[0] ? o->animation_name : NULL};
   intomo_bytes bytes = {0};
   int rc = 0;
   const intomo_status clip_status =
       intomo_export_gltf_add(&outputs, o->output, trajectory, &o->endpoints, report, &clip, &err);
   if (clip_status != INTOMO_OK) {
-    /* The clip's name, the rig and the frame rate are checked already and
-     * every output has its own file: an invalid argument here is a key out of
-     * the arm's reach (export.h). */
-    if (o->rig == INTOMO_RIG_ARM && clip_status == INTOMO_ERR_INVALID_ARGUMENT)
+    if (clip_status == INTOMO_ERR_OUT_OF_REACH && o->character)
+      rc = fail("%s: %s; move --start/--target closer to the character's shoulder",
+                input_name(o), err.message);
+    else if (clip_status == INTOMO_ERR_OUT_OF_REACH)
       rc = fail("%s: %s; move --start/--target or --shoulder, lengthen --upper-arm/--forearm, "
                 "or use --rig none", input_name(o), err.message);
     else
@@ -601,6 +654,9 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
         .segment_options = &o->segment,
         .segments_mode = o->via_given ? "via" : o->segment.segment_count > 0 ? "count" : "auto",
         .fps = o->fps,
+        .character = o->loaded,
+        .character_name = o->character,
+        .animation_name = o->animation_name,
     };
     if (intomo_report_json(report, seg, via, via_count, &context, &bytes, &err) != INTOMO_OK ||
         intomo_output_set_add(&outputs, o->report, &bytes, &err) != INTOMO_OK)
@@ -685,17 +741,55 @@ static void print_summary(const cli_options *o, const intomo_contour *contour,
   printf("\n");
 }
 
-static int run_fit(const cli_options *o) {
+/* Ends in ".vrm" (any case). */
+static int names_vrm(const char *path) {
+  const size_t n = strlen(path);
+  return n > 4 && strcasecmp(path + n - 4, ".vrm") == 0;
+}
+
+/* Loads --character into *character and makes it the clip's body: the
+ * default reach becomes the character's unless --start/--target were given. */
+static int load_character(cli_options *o, intomo_character *character) {
+  intomo_error err;
+  if (intomo_character_load(o->character, &o->character_options, character, &err) != INTOMO_OK)
+    return fail("%s%s", err.message, "");
+  const int vrm = character->format == INTOMO_CHARACTER_VRM0 ||
+                  character->format == INTOMO_CHARACTER_VRM1;
+  if (names_vrm(o->output) && !vrm) {
+    intomo_character_destroy(character);
+    return fail("%s: a .vrm clip needs a VRM character (%s is plain glTF); write .glb or .gltf",
+                o->output, o->character);
+  }
+  intomo_fit_endpoints reach;
+  intomo_character_default_reach(character, &reach);
+  if (!o->start_given) memcpy(o->endpoints.start_m, reach.start_m, sizeof reach.start_m);
+  if (!o->target_given) memcpy(o->endpoints.target_m, reach.target_m, sizeof reach.target_m);
+  intomo_character_animation_name(character, o->animation, o->animation_name,
+                                  sizeof o->animation_name);
+  o->loaded = character;
+  if (character->warning[0] && !o->quiet)
+    fprintf(stderr, "intomo: %s: warning: %s\n", o->character, character->warning);
+  return 0;
+}
+
+static int run_fit(cli_options *o) {
   if (!o->output)
     return fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s", o->input, "");
   intomo_gltf_format format;
   intomo_error err;
   if (intomo_clip_format_for_path(o->output, &format, &err) != INTOMO_OK)
     return fail("%s%s", err.message, "");
+  if (!o->character && names_vrm(o->output))
+    return fail("%s: a .vrm clip needs a VRM character (--character HERO.vrm)%s", o->output, "");
   if (check_outputs(o)) return 1;
+  intomo_character character = {0};
+  if (o->character && load_character(o, &character)) return 1;
   intomo_contour contour;
   input_info info;
-  if (load_contour(o, &contour, &info)) return 1;
+  if (load_contour(o, &contour, &info)) {
+    intomo_character_destroy(&character);
+    return 1;
+  }
   intomo_segmentation seg = {0};
   const double *via = o->via_time_s;
   size_t via_count = o->via_count;
@@ -705,6 +799,7 @@ static int run_fit(const cli_options *o) {
   if (!o->via_given) {
     if (intomo_segment_find(&contour, &o->segment, &seg, &err) != INTOMO_OK) {
       intomo_contour_destroy(&contour);
+      intomo_character_destroy(&character);
       return fail("%s: %s", input_name(o), err.message);
     }
     found = malloc((seg.valley_count + 1) * sizeof(double));
@@ -740,6 +835,7 @@ static int run_fit(const cli_options *o) {
   intomo_trajectory_destroy(&trajectory);
   intomo_segmentation_destroy(&seg);
   intomo_contour_destroy(&contour);
+  intomo_character_destroy(&character);
   return rc;
 }
 
