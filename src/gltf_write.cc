@@ -2,8 +2,9 @@
 //
 // The scene (metres, +Y up, right-handed, the character faces +Z):
 //   Hand      a sphere of radius 2 cm, translation animated by "Reach"
-//   Target    an open cup (radius 4 cm, 9 cm high, with a bottom) centred on
-//             the target, so the hand reaches for the middle of the cup
+//   Target    an open cup (radius 4 cm, 9 cm high, with a bottom) standing
+//             just beyond the target along the reach's level direction, so
+//             the hand ends at its side (it grasps the cup, not enters it)
 //   Start     a 1 cm marker at the start position
 //   Path      a LINE_STRIP through the hand's key positions
 //   Via0 ...  a 1 cm marker at each via-point
@@ -47,6 +48,7 @@ constexpr double kCupHeightM = 0.09;
 constexpr double kCupWallM = 0.003;
 constexpr double kCupBottomM = 0.004;
 constexpr int kCupSegments = 24;
+constexpr double kCupClearanceM = 0.005;  // between the palm and the cup's wall
 constexpr double kUpperArmRadiusM = 0.045;
 constexpr double kForearmRadiusM = 0.035;
 constexpr double kLimbRadiusTaper = 0.8;  // a limb's far end, relative to its near end
@@ -626,8 +628,23 @@ tinygltf::Model build_model(const intomo_gltf_scene *scene) {
   const int hand = b.add_node(
       "Hand", hand_mesh,
       {double(positions[0]), double(positions[1]), double(positions[2])});
+  // The cup stands just beyond the hand's end along the (level) direction of
+  // the reach, so that the hand and palm arrive at its side and grasp it
+  // there instead of entering it.
+  double ahead[3] = {scene->target_m[0] - scene->start_m[0], 0.0,
+                     scene->target_m[2] - scene->start_m[2]};
+  const double level = std::sqrt(ahead[0] * ahead[0] + ahead[2] * ahead[2]);
+  if (level > 1e-9) {
+    ahead[0] /= level;
+    ahead[2] /= level;
+  } else {
+    ahead[0] = 0.0;
+    ahead[2] = 1.0;
+  }
+  const double cup_offset = kCupOuterRadiusM + 0.5 * kPalmLengthM + kCupClearanceM;
   b.add_node("Target", cup_mesh,
-             {scene->target_m[0], scene->target_m[1], scene->target_m[2]});
+             {scene->target_m[0] + cup_offset * ahead[0], scene->target_m[1],
+              scene->target_m[2] + cup_offset * ahead[2]});
   b.add_node("Start", start_mesh,
              {scene->start_m[0], scene->start_m[1], scene->start_m[2]});
   b.add_node("Path", path_mesh_index, {});
