@@ -89,7 +89,17 @@ bool SafeRelative(const std::string &uri) {
 
 bool FileExistsInFolder(const std::string &path, void *user) {
   auto *ctx = static_cast<ReadContext *>(user);
-  if (ctx->base_dir.empty()) return false;
+  if (ctx->base_dir.empty()) {
+    ctx->refused = "it refers to an external file (" + path + "), and a file in memory has no folder";
+    return false;
+  }
+  std::string relative = path;
+  const std::string prefix = ctx->base_dir + "/";
+  if (relative.compare(0, prefix.size(), prefix) == 0) relative = relative.substr(prefix.size());
+  if (!SafeRelative(relative)) {
+    ctx->refused = "its URI " + relative + " leaves the file's folder";
+    return false;
+  }
   FILE *f = std::fopen(path.c_str(), "rb");
   if (!f) return false;
   std::fclose(f);

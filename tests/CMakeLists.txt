@@ -1,5 +1,5 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS status decode contour segment trajectory fit rig export plot report)
+set(INTOMO_UNIT_TESTS status decode contour segment trajectory fit rig export plot report character)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
   target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)

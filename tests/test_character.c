@@ -1,0 +1,286 @@
+/* Tests of the character module: finding the arm across naming conventions,
+ * the hierarchy and VRM maps; the body's directions; the default reach; the
+ * IK that puts the hand joint on the path; refusals of bad files. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "intomo/character.h"
+
+/* A skeleton as glTF JSON: hips at the origin, a spine, and on each side a
+ * shoulder (clavicle), upper arm, forearm and hand out along -X (right) and
+ * +X (left) in a T-pose, plus legs going down; names[side][role] for the
+ * clavicle, upper arm, forearm and hand; extra nodes as given. */
+typedef struct skeleton_names {
+  const char *arm[2][4]; /* [right, left][clavicle, upper, fore, hand] */
+  const char *extra;     /* JSON of extra nodes appended (13, 14, ...), or NULL */
+  const char *extra_children; /* which of them are the chest's (default ",13,14,15") */
+} skeleton_names;
+
+static char *skeleton_json(const skeleton_names *names) {
+  char *text = malloc(16384);
+  if (!text) return NULL;
+  /* nodes: 0 Hips, 1 Spine, 2 Chest, 3..6 right arm, 7..10 left arm, 11..12 legs */
+  int n = snprintf(text, 16384,
+                   "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
+                   "\"nodes\":["
+                   "{\"name\":\"Hips\",\"translation\":[0,1.0,0],\"children\":[1,11,12]},"
+                   "{\"name\":\"Spine\",\"translation\":[0,0.2,0],\"children\":[2]},"
+                   "{\"name\":\"Chest\",\"translation\":[0,0.25,0],\"children\":[3,7%s]},",
+                   names->extra ? (names->extra_children ? names->extra_children : ",13,14,15")
+                                : "");
+  for (int side = 0; side < 2; side++) {
+    const double x = side == 0 ? -1.0 : 1.0;
+    const int first = side == 0 ? 3 : 7;
+    n += snprintf(text + n, 16384 - (size_t)n,
+                  "{\"name\":\"%s\",\"translation\":[%g,0.05,0],\"children\":[%d]},"
+                  "{\"name\":\"%s\",\"translation\":[%g,0,0],\"children\":[%d]},"
+                  "{\"name\":\"%s\",\"translation\":[%g,0,0],\"children\":[%d]},"
+                  "{\"name\":\"%s\",\"translation\":[%g,0,0]},",
+                  names->arm[side][0], 0.08 * x, first + 1, names->arm[side][1], 0.10 * x,
+                  first + 2, names->arm[side][2], 0.30 * x, first + 3, names->arm[side][3],
+                  0.26 * x);
+  }
+  n += snprintf(text + n, 16384 - (size_t)n,
+                "{\"name\":\"RightUpLeg\",\"translation\":[-0.1,-0.05,0]},"
+                "{\"name\":\"LeftUpLeg\",\"translation\":[0.1,-0.05,0]}%s%s]}",
+                names->extra ? "," : "", names->extra ? names->extra : "");
+  return text;
+}
+
+static intomo_status load_json(const char *json, intomo_arm_side side, const char *bones[3],
+                               intomo_character *c, intomo_error *err) {
+  intomo_character_options o = {0};
+  o.side = side;
+  if (bones) memcpy(o.arm_bones, bones, sizeof o.arm_bones);
+  return intomo_character_load_memory((const unsigned char *)json, strlen(json), "hero.gltf", &o,
+                                      c, err);
+}
+
+static void expect_arm(const skeleton_names *names, intomo_arm_side side, const char *upper,
+                       const char *fore, const char *hand, const char *found_by) {
+  char *json = skeleton_json(names);
+  intomo_character c;
+  intomo_error err = {{0}};
+  CHECK_STATUS(load_json(json, side, NULL, &c, &err), INTOMO_OK);
+  if (c.nodes) {
+    CHECK(strcmp(c.nodes[c.upper_arm].name, upper) == 0);
+    CHECK(strcmp(c.nodes[c.forearm].name, fore) == 0);
+    CHECK(c.hand < c.node_count && strcmp(c.nodes[c.hand].name, hand) == 0);
+    CHECK(strcmp(c.found_by, found_by) == 0);
+    if (strcmp(c.nodes[c.upper_arm].name, upper) != 0 || strcmp(c.found_by, found_by) != 0)
+      fprintf(stderr, "  wanted %s (%s), found %s (%s)\n", upper, found_by,
+              c.nodes[c.upper_arm].name, c.found_by);
+    CHECK_NEAR(c.upper_arm_m, 0.30, 1e-12);
+    CHECK_NEAR(c.forearm_m, 0.26, 1e-12);
+  } else {
+    fprintf(stderr, "  %s: %s\n", upper, err.message);
+  }
+  intomo_character_destroy(&c);
+  free(json);
+}
+
+static void test_names(void) {
+  static const char *const prefixes[] = {"mixamorig:", "mixamorig1:", "mixamorig_", "mixamorig",
+                                         "Character1_", ""};
+  for (size_t p = 0; p < sizeof prefixes / sizeof *prefixes; p++) {
+    char n[2][4][64];
+    const char *roles[4] = {"Shoulder", "Arm", "ForeArm", "Hand"};
+    skeleton_names names = {{{0}}, NULL, NULL};
+    for (int side = 0; side < 2; side++)
+      for (int r = 0; r < 4; r++) {
+        snprintf(n[side][r], sizeof n[side][r], "%s%s%s", prefixes[p], side ? "Left" : "Right",
+                 roles[r]);
+        names.arm[side][r] = n[side][r];
+      }
+    expect_arm(&names, INTOMO_ARM_RIGHT, n[0][1], n[0][2], n[0][3], "names");
+    expect_arm(&names, INTOMO_ARM_LEFT, n[1][1], n[1][2], n[1][3], "names");
+  }
+  const skeleton_names blender = {{{"shoulder.R", "upper_arm.R", "forearm.R", "hand.R"},
+                                   {"shoulder.L", "upper_arm.L", "forearm.L", "hand.L"}}, NULL, NULL};
+  expect_arm(&blender, INTOMO_ARM_RIGHT, "upper_arm.R", "forearm.R", "hand.R", "names");
+  expect_arm(&blender, INTOMO_ARM_LEFT, "upper_arm.L", "forearm.L", "hand.L", "names");
+  const skeleton_names blender2 = {{{"Shoulder.R", "UpperArm.R", "LowerArm.R", "Hand.R"},
+                                    {"Shoulder.L", "UpperArm.L", "LowerArm.L", "Hand.L"}}, NULL, NULL};
+  expect_arm(&blender2, INTOMO_ARM_RIGHT, "UpperArm.R", "LowerArm.R", "Hand.R", "names");
+  /* Unreal, with a twist joint beside the upper arm (a child of the chest
+   * here: it must not be taken for the arm). */
+  const skeleton_names unreal = {{{"clavicle_r", "upperarm_r", "lowerarm_r", "hand_r"},
+                                  {"clavicle_l", "upperarm_l", "lowerarm_l", "hand_l"}},
+                                 "{\"name\":\"upperarm_twist_01_r\",\"translation\":[-0.2,0.05,0]},"
+                                 "{\"name\":\"lowerarm_twist_01_r\",\"translation\":[-0.3,0.05,0]},"
+                                 "{\"name\":\"hand_r_socket\",\"translation\":[-0.5,0.05,0]}", NULL};
+  expect_arm(&unreal, INTOMO_ARM_RIGHT, "upperarm_r", "lowerarm_r", "hand_r", "names");
+  /* A game pack with IK helpers and a hand slot beside the real joints. */
+  const skeleton_names game = {{{"shoulder.r", "upperarm.r", "lowerarm.r", "wrist.r"},
+                                {"shoulder.l", "upperarm.l", "lowerarm.l", "wrist.l"}},
+                               "{\"name\":\"elbowIK.r\",\"translation\":[-0.4,0.05,-0.3]},"
+                               "{\"name\":\"handIK.r\",\"translation\":[-0.7,0.05,0]},"
+                               "{\"name\":\"handslot.r\",\"translation\":[-0.75,0.05,0]}", NULL};
+  expect_arm(&game, INTOMO_ARM_RIGHT, "upperarm.r", "lowerarm.r", "wrist.r", "names");
+  /* The forearm named by its elbow. */
+  const skeleton_names elbow2 = {{{"Right collar", "Right upper arm", "Right elbow",
+                                   "Right wrist"},
+                                  {"Left collar", "Left upper arm", "Left elbow", "Left wrist"}},
+                                 NULL, NULL};
+  expect_arm(&elbow2, INTOMO_ARM_RIGHT, "Right upper arm", "Right elbow", "Right wrist", "names");
+}
+
+/* Names with no role words: the hierarchy, out from the chest on one side;
+ * the clavicle (a short first bone) is not the upper arm. */
+static void test_hierarchy(void) {
+  const skeleton_names plain = {{{"joint_a_1", "joint_a_2", "joint_a_3", "joint_a_4"},
+                                 {"joint_b_1", "joint_b_2", "joint_b_3", "joint_b_4"}}, NULL, NULL};
+  expect_arm(&plain, INTOMO_ARM_RIGHT, "joint_a_2", "joint_a_3", "joint_a_4", "hierarchy");
+  expect_arm(&plain, INTOMO_ARM_LEFT, "joint_b_2", "joint_b_3", "joint_b_4", "hierarchy");
+}
+
+static void expect_refused(const char *json, const char *bones[3], const char *words) {
+  intomo_character c;
+  intomo_error err = {{0}};
+  const intomo_status status = load_json(json, INTOMO_ARM_RIGHT, bones, &c, &err);
+  CHECK(status != INTOMO_OK);
+  CHECK(c.nodes == NULL && c.document == NULL);
+  CHECK_CONTAINS(err.message, "hero.gltf");
+  CHECK_CONTAINS(err.message, words);
+  intomo_character_destroy(&c);
+}
+
+static void test_refusals(void) {
+  expect_refused("not json at all", NULL, "not glTF");
+  expect_refused("{\"asset\":{\"version\":\"1.0\"}}", NULL, "not glTF 2.0");
+  expect_refused("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[{\"name\":\"a\",\"children\":[1]},"
+                 "{\"name\":\"b\",\"children\":[0]}]}", NULL, "own ancestor");
+  expect_refused("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[{\"children\":[2]},{\"children\":[2]},"
+                 "{\"name\":\"c\"}]}", NULL, "two parents");
+  expect_refused("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[{\"name\":\"Hips\"}]}", NULL,
+                 "no right arm found");
+  expect_refused("{\"asset\":{\"version\":\"2.0\"},\"buffers\":[{\"byteLength\":4,"
+                 "\"uri\":\"../secret.bin\"}],\"nodes\":[{\"name\":\"Hips\"}]}", NULL,
+                 "external file");
+  /* Two right arms: the error names both and the option to choose. */
+  const skeleton_names twice = {{{"RightShoulder", "RightArm", "RightForeArm", "RightHand"},
+                                 {"LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"}},
+                                "{\"name\":\"mixamorig:RightArm\",\"translation\":[-0.2,0.05,0],"
+                                "\"children\":[14]},"
+                                "{\"name\":\"mixamorig:RightForeArm\",\"translation\":[-0.3,0,0]},"
+                                "{\"name\":\"spare\"}", ",13,15"};
+  char *json = skeleton_json(&twice);
+  expect_refused(json, NULL, "--arm-bones");
+  const char *wrong[3] = {"RightArm", "NoSuchForearm", NULL};
+  expect_refused(json, wrong, "no node is named NoSuchForearm");
+  const char *one_bone[3] = {"RightArm", "RightArm", NULL};
+  expect_refused(json, one_bone, "must be below");
+  /* --arm-bones settles it. */
+  const char *chosen[3] = {"RightArm", "RightForeArm", "RightHand"};
+  intomo_character c;
+  intomo_error err;
+  CHECK_STATUS(load_json(json, INTOMO_ARM_RIGHT, chosen, &c, &err), INTOMO_OK);
+  CHECK(c.nodes && strcmp(c.found_by, "--arm-bones") == 0);
+  intomo_character_destroy(&c);
+  free(json);
+}
+
+/* The test characters: found, facing, a reach inside the arm, and the hand
+ * joint on the path after posing. */
+static void test_characters(void) {
+  const char *source = getenv("INTOMO_SOURCE_DIR");
+  if (!source) source = ".";
+  static const struct {
+    const char *file;
+    const char *arm[2][3];
+    const char *found_by;
+    double forward_z;
+  } cases[] = {
+      {"RiggedFigure.glb",
+       {{"arm_joint_R_1", "arm_joint_R_2", "arm_joint_R_3"},
+        {"arm_joint_L_1", "arm_joint_L_2", "arm_joint_L_3"}},
+       "hierarchy", 1.0},
+      {"debug_robot.vrm",
+       {{"upper_arm.R", "lower_arm.R", "hand.R"}, {"upper_arm.L", "lower_arm.L", "hand.L"}},
+       "VRM humanoid", 1.0},
+      {"EmissionMigration_v0.106.0.vrm",
+       {{"Character1_RightArm", "Character1_RightForeArm", "Character1_RightHand"},
+        {"Character1_LeftArm", "Character1_LeftForeArm", "Character1_LeftHand"}},
+       "VRM humanoid", -1.0},
+  };
+  for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+    for (int side = 0; side < 2; side++) {
+      char path[4096];
+      snprintf(path, sizeof path, "%s/tests/data/characters/%s", source, cases[k].file);
+      intomo_character_options o = {0};
+      o.side = side ? INTOMO_ARM_LEFT : INTOMO_ARM_RIGHT;
+      intomo_character c;
+      intomo_error err = {{0}};
+      CHECK_STATUS(intomo_character_load(path, &o, &c, &err), INTOMO_OK);
+      if (!c.nodes) {
+        fprintf(stderr, "  %s\n", err.message);
+        continue;
+      }
+      CHECK(strcmp(c.nodes[c.upper_arm].name, cases[k].arm[side][0]) == 0);
+      CHECK(strcmp(c.nodes[c.forearm].name, cases[k].arm[side][1]) == 0);
+      CHECK(c.hand < c.node_count && strcmp(c.nodes[c.hand].name, cases[k].arm[side][2]) == 0);
+      CHECK(strcmp(c.found_by, cases[k].found_by) == 0);
+      CHECK(c.forward[2] == cases[k].forward_z && c.up[1] == 1.0);
+      const double reach = intomo_character_reach_m(&c);
+      CHECK(reach > 0.2 && reach < 1.2);
+      intomo_fit_endpoints e;
+      intomo_character_default_reach(&c, &e);
+      double to_start[3], to_target[3];
+      for (int d = 0; d < 3; d++) {
+        to_start[d] = e.start_m[d] - c.shoulder_m[d];
+        to_target[d] = e.target_m[d] - c.shoulder_m[d];
+      }
+      const double start_distance = sqrt(to_start[0] * to_start[0] + to_start[1] * to_start[1] +
+                                         to_start[2] * to_start[2]);
+      const double target_distance = sqrt(to_target[0] * to_target[0] +
+                                          to_target[1] * to_target[1] +
+                                          to_target[2] * to_target[2]);
+      /* The hand starts hanging beside the body and reaches ahead, inside. */
+      CHECK(start_distance < 0.95 * reach && start_distance > 0.8 * reach);
+      CHECK(target_distance < 0.75 * reach);
+      CHECK(to_start[1] < -0.8 * reach);
+      CHECK(to_target[0] * c.forward[0] + to_target[1] * c.forward[1] +
+                to_target[2] * c.forward[2] > 0.5 * reach);
+      /* Pose a straight rest-to-rest reach: quaternions are unit length and
+       * sign-continuous. */
+      intomo_trajectory t;
+      CHECK_STATUS(intomo_trajectory_create(2, &t, NULL), INTOMO_OK);
+      t.knots[1].time_s = 1.0;
+      memcpy(t.knots[0].position_m, e.start_m, sizeof e.start_m);
+      memcpy(t.knots[1].position_m, e.target_m, sizeof e.target_m);
+      enum { KEYS = 21 };
+      double times[KEYS], rotations[8 * KEYS];
+      for (int i = 0; i < KEYS; i++) times[i] = i / (double)(KEYS - 1);
+      CHECK_STATUS(intomo_character_pose_path(&c, &t, times, KEYS, rotations, &err), INTOMO_OK);
+      for (int i = 0; i < KEYS; i++)
+        for (int q = 0; q < 2; q++) {
+          const double *r = rotations + 8 * i + 4 * q;
+          CHECK_NEAR(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3], 1.0, 1e-12);
+          if (i > 0) {
+            const double *p = r - 8;
+            CHECK(p[0] * r[0] + p[1] * r[1] + p[2] * r[2] + p[3] * r[3] >= 0.0);
+          }
+        }
+      /* Out of reach: a target two arms away is refused, naming the time. */
+      for (int d = 0; d < 3; d++)
+        t.knots[1].position_m[d] = c.shoulder_m[d] + 2.0 * reach * c.forward[d];
+      CHECK_STATUS(intomo_character_pose_path(&c, &t, times, KEYS, rotations, &err),
+                   INTOMO_ERR_OUT_OF_REACH);
+      CHECK_CONTAINS(err.message, "beyond the arm's reach");
+      intomo_trajectory_destroy(&t);
+      intomo_character_destroy(&c);
+    }
+  }
+}
+
+int main(void) {
+  test_names();
+  test_hierarchy();
+  test_refusals();
+  test_characters();
+  return check_summary("character");
+}
