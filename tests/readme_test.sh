@@ -17,6 +17,7 @@ bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
 mkdir -p "$work/build"
 ln -s "$(readlink -f "$cli")" "$work/build/intomo"
 ln -s "$src/samples" "$work/samples"
+ln -s "$src/tests" "$work/tests"
 cp "$src/samples/two-accents.wav" "$work/take.wav"
 
 # 1. docs/cli.md quotes the help word for word.
