@@ -275,6 +275,42 @@ expect_error "--fps=0" "between 1 and 1000" "--fps" -- fit "$wav" -o "$work/out.
 expect_error "unknown option" "unknown option" "--bogus" -- fit "$wav" -o "$work/out.glb" --bogus
 expect_error "unknown command" "unknown command" "frobnicate" -- frobnicate "$wav"
 
+# Characters: each test character reaches with its own arm; the report names
+# the joints; the animation's name is unique; a VRM stays a VRM.
+chars="$src/tests/data/characters"
+for pair in RiggedFigure.glb:arm_joint_R_1 debug_robot.vrm:upper_arm.R EmissionMigration_v0.106.0.vrm:Character1_RightArm; do
+  file=${pair%%:*} upper=${pair##*:}
+  "$cli" fit "$wav" --character "$chars/$file" -o "$work/ch.glb" --csv "$work/ch.csv" \
+      --report "$work/ch.json" -q && ok || bad "--character $file"
+  node -e 'const j = JSON.parse(require("fs").readFileSync(process.argv[1]));
+    const c = j.character;
+    if (!c || c.arm.upper !== process.argv[2] || c.animation !== "Reach" || !(c.upper_arm_m > 0)) process.exit(1);' \
+    "$work/ch.json" "$upper" && ok || bad "$file: the report's character: $(grep -A12 '"character"' "$work/ch.json")"
+  # The clip holds the character's nodes plus an animation Reach on two joints.
+  node -e 'const fs = require("fs"); const b = fs.readFileSync(process.argv[1]);
+    const j = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)).toString());
+    const o = fs.readFileSync(process.argv[2]);
+    const k = o.readUInt32LE(0) === 0x46546C67 ? JSON.parse(o.subarray(20, 20 + o.readUInt32LE(12)).toString()) : null;
+    const a = j.animations[j.animations.length - 1];
+    if (a.name !== "Reach" || a.channels.length !== 2 || a.channels.some(c => c.target.path !== "rotation")) process.exit(1);
+    if (k && (j.nodes.length !== k.nodes.length || (j.skins || []).length !== (k.skins || []).length ||
+        (j.animations.length !== (k.animations || []).length + 1))) process.exit(2);' \
+    "$work/ch.glb" "$chars/$file" && ok || bad "$file: the clip is not the character plus Reach"
+done
+"$cli" fit "$wav" --character "$chars/debug_robot.vrm" --arm left -o "$work/left.vrm" --report "$work/left.json" -q &&
+  grep -q '"upper": "upper_arm.L"' "$work/left.json" && ok || bad "--arm left on the robot: $(grep -A6 '"arm"' "$work/left.json")"
+"$cli" fit "$wav" --character "$chars/RiggedFigure.glb" --animation "" -o "$work/a.glb" 2>"$work/stderr" &&
+  bad "--animation with an empty name accepted" || ok
+# RiggedFigure has an animation of its own without a name; one named Reach
+# already makes the next Reach.1.
+"$cli" fit "$wav" --character "$work/left.vrm" -o "$work/left2.vrm" --report "$work/left2.json" -q &&
+  grep -q '"animation": "Reach.1"' "$work/left2.json" && ok || bad "a second Reach is not Reach.1: $(grep animation "$work/left2.json")"
+expect_error "--rig with a character" "built-in" "--character" -- fit "$wav" --character "$chars/debug_robot.vrm" -o "$work/out.glb" --rig none
+expect_error "--arm without a character" "need --character" "--arm" -- fit "$wav" -o "$work/out.glb" --arm left
+expect_error ".vrm from a plain glTF" "needs a VRM character" "$work/out.vrm" -- fit "$wav" --character "$chars/RiggedFigure.glb" -o "$work/out.vrm"
+expect_error "a character that is not glTF" "not glTF" "$wav" -- fit "$wav" --character "$wav" -o "$work/out.glb"
+expect_error "a target out of the character's reach" "beyond the arm's reach" "$wav" -- fit "$wav" --character "$chars/debug_robot.vrm" -o "$work/out.glb" --target 0,1,3
+
 # A failing run leaves an earlier clip as it was.
 "$cli" fit "$wav" -o "$work/keep.glb" -q
 cp "$work/keep.glb" "$work/keep.before"
