@@ -30,6 +30,13 @@ add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} --require-rig)
 set_tests_properties(viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 
+# Clips imported into Blender 3.4 (headless, the bundled glTF importer): the
+# hand at every key against the CSV, for each test character and the seated
+# figure (tests/blender_check.py).
+add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(blender PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+
 # The README's and docs' commands run as shown; docs/cli.md quotes --help.
 add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
