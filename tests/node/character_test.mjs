@@ -340,7 +340,7 @@ async function viewerChecks(page, origin, index, c, t, opt) {
     const mid = rows[Math.floor(rows.length / 2)];
     const outward = [ch.forward[1] * ch.up[2] - ch.forward[2] * ch.up[1], ch.forward[2] * ch.up[0] - ch.forward[0] * ch.up[2],
       ch.forward[0] * ch.up[1] - ch.forward[1] * ch.up[0]].map((x) => (ch.arm.side === 'left' ? -x : x));
-    const view = [0, 1, 2].map((q) => ch.forward[q] + 0.7 * outward[q] + 0.35 * ch.up[q]);
+    const view = [0, 1, 2].map((q) => 0.4 * ch.forward[q] + outward[q] + 0.25 * ch.up[q]);
     const r = await page.evaluate(([h, tt, v, m]) => window.intomo.render(h, tt, v, m), [clipInfo.handle, mid.t, view, mid.p]);
     const dir = path.join(opt.buildDir, 'character');
     await mkdir(dir, { recursive: true });

@@ -292,8 +292,8 @@ function between(json, a, b, u) {
 function variants() {
   const rigged = readGlb(RIGGED), robot = readGlb(ROBOT), emission = readGlb(EMISSION);
   const out = [];
-  const add = (name, base, doc, ext, side, expected, args = [], note = '') => {
-    out.push({ name, base, doc, file: `${name}${ext}`, side, expected, args, note });
+  const add = (name, base, doc, ext, side, expected, args = [], note = '', sameBind = false) => {
+    out.push({ name, base, doc, file: `${name}${ext}`, side, expected, args, note, sameBind });
   };
   const arm = (scheme, side = 'right') => ({
     upper: scheme(`${side} upper`), forearm: scheme(`${side} fore`), hand: scheme(`${side} hand`),
@@ -364,14 +364,14 @@ function variants() {
   for (const [tag, k] of [['100', 100], ['0.01', 0.01]]) {
     const d = clone(rigged);
     scaleArmature(d, 'Armature', k);
-    add(`rf-scale${tag}`, RIGGED, d, '.glb', 'right', rfNames('right'), [], `Armature scaled by ${k}`);
+    add(`rf-scale${tag}`, RIGGED, d, '.glb', 'right', rfNames('right'), [], `Armature scaled by ${k}`, true);
   }
   {
     // Mixamo characters come scaled by 0.01 with names: both at once.
     const d = clone(rigged);
     const scheme = renameRigged(d.json, SCHEMES.mixamo('mixamorig:'));
     scaleArmature(d, 'Armature', 0.01);
-    add('rf-mixamo-scale0.01', RIGGED, d, '.glb', 'right', arm(scheme));
+    add('rf-mixamo-scale0.01', RIGGED, d, '.glb', 'right', arm(scheme), [], 'Armature scaled by 0.01', false);
   }
   {
     // The upper arm's rest turned 30 deg forward about the world up: the
@@ -416,6 +416,18 @@ async function issueCodes(bytes, uri) {
   return { report, codes };
 }
 
+// The skinning matrices (joint world x inverse bind) of every joint, by
+// joint name: what the mesh is drawn with at rest.
+function skinMatrices(doc) {
+  const world = worldMatrices(doc.json);
+  const out = {};
+  (doc.json.skins || []).forEach((s, k) => {
+    const ibm = inverseBinds(doc, k);
+    s.joints.forEach((j, n) => { out[`${k}:${doc.json.nodes[j].name}`] = mat4Mul(world[j], ibm[n]); });
+  });
+  return out;
+}
+
 async function main() {
   const outDir = process.argv[2];
   if (!outDir || process.argv.length > 3) {
@@ -440,6 +452,20 @@ async function main() {
     const extra = [...codes].filter((c) => !base.has(c));
     const i = report.issues;
     const line = `${v.file}: ${i.numErrors} errors, ${i.numWarnings} warnings, ${i.numInfos} infos, ${i.numHints} hints`;
+    if (v.sameBind) {
+      // The skin still binds: every base joint draws the mesh where it did.
+      const was = skinMatrices({ json: readGlb(v.base).json, bin: readGlb(v.base).bin }), now = skinMatrices(v.doc);
+      let worst = 0;
+      for (const [k, m] of Object.entries(was)) {
+        if (!now[k]) { worst = Infinity; break; }
+        for (let q = 0; q < 16; q++) worst = Math.max(worst, Math.abs(m[q] - now[k][q]));
+      }
+      if (!(worst <= 1e-5)) {
+        bad++;
+        console.log(`FAIL ${v.file}: the skin binds differently from the base's (max ${worst} in a joint matrix)`);
+        continue;
+      }
+    }
     if (extra.length) {
       bad++;
       console.log(`FAIL ${line}; codes the base has not: ${extra.join(', ')}`);
