@@ -203,6 +203,7 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
         .k_m_per_s = report->k_m_per_s,
         .peak_speed_m_per_s = report->peak_speed_m_per_s,
         .end_point_error_m = report->end_point_error_m,
+        .fps = intomo_clip_fps_resolve(options ? options->fps : 0.0),
     };
     memcpy(scene.start_m, endpoints->start_m, sizeof scene.start_m);
     memcpy(scene.target_m, endpoints->target_m, sizeof scene.target_m);

@@ -543,6 +543,9 @@ tinygltf::Value report_extras(const intomo_gltf_scene *scene) {
       {"k_m_per_s", scene->k_m_per_s},
       {"peak_speed_m_per_s", scene->peak_speed_m_per_s},
       {"end_point_error_m", scene->end_point_error_m},
+      {"fps", scene->fps},
+      {"frame_start", 0.0},
+      {"frame_end", scene->duration_s * scene->fps},
   };
   for (const auto &number : numbers)
     if (std::isfinite(number.value)) o[number.key] = tinygltf::Value(number.value);

@@ -36,6 +36,7 @@ typedef struct intomo_gltf_scene {
   double k_m_per_s;
   double peak_speed_m_per_s;
   double end_point_error_m;
+  double fps;                    /* the key rate: extras fps, frame_start 0, frame_end */
 } intomo_gltf_scene;
 
 /* Builds the glTF model in memory and serialises it (see

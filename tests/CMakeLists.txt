@@ -40,9 +40,9 @@ set_tests_properties(blender PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # A user's character: the test characters and variants of them (naming
 # conventions, IK helpers, scaled armatures, no hand, the left arm) posed by
 # `intomo fit --character`, checked by the validator and in three.js.
-add_test(NAME character COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/character_test.sh
+add_test(NAME character_viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/character_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(character PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(character_viewer PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The README's and docs' commands run as shown; docs/cli.md quotes --help.
 add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh

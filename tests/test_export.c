@@ -139,6 +139,10 @@ static void test_gltf_memory(void) {
     CHECK_CONTAINS(json, "\"Hand\"");
     CHECK_CONTAINS(json, "\"Target\"");
     CHECK_CONTAINS(json, "take.wav");
+    /* The frame range a tool should set: 0 .. 0.8 s at 30 fps. */
+    CHECK_CONTAINS(json, "\"fps\":30");
+    CHECK_CONTAINS(json, "\"frame_start\":0");
+    CHECK_CONTAINS(json, "\"frame_end\":24");
     free(json);
   }
   intomo_bytes_destroy(&glb);
