@@ -87,7 +87,7 @@ static void export_all(const intomo_trajectory *trajectory, const intomo_contour
   intomo_arm_default(&arm);
   if (clip_byte & 4) arm.upper_arm_m = arm.forearm_m = 0.45;
   intomo_clip_options clip = {FPS[clip_byte & 3], "fuzz \"fit\" <&>", INTOMO_RIG_ARM, &arm,
-                              NULL, NULL};
+                              NULL, NULL, 0};
 
   intomo_bytes gltf = {0}, bin = {0};
   intomo_status status = intomo_export_gltf_memory(trajectory, endpoints, report, &clip,

@@ -129,7 +129,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
                               rig_choice == 1   ? INTOMO_RIG_NONE
                               : rig_choice == 3 ? (intomo_rig_kind)5
                                                 : INTOMO_RIG_ARM,
-                              &arm, NULL, NULL};
+                              &arm, NULL, NULL, 0};
   const char *bin_uri = (clip_byte & 0x80) ? uri : "clip.bin";
   const int fps_ok = clip.fps == 0.0 || (clip.fps >= 1.0 && clip.fps <= 1000.0);
 

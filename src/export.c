@@ -75,8 +75,9 @@ static int has_extension(const char *path, const char *extension) {
 }
 
 /* The character's clip: the arm posed at every key, the extras, their file
- * plus the animation. */
+ * plus the animation (and, if asked, the markers). */
 static intomo_status character_clip(const intomo_trajectory *trajectory,
+                                    const intomo_fit_endpoints *endpoints,
                                     const intomo_fit_report *report,
                                     const intomo_clip_options *options, const double *times,
                                     size_t key_count, intomo_gltf_format format,
@@ -105,10 +106,34 @@ static intomo_status character_clip(const intomo_trajectory *trajectory,
     if (status == INTOMO_OK) {
       memcpy(extras_json, text.data, text.size);
       extras_json[text.size] = '\0';
-      const intomo_character_clip clip = {key_count, times, rotations, options->animation_name,
-                                          extras_json};
-      status = intomo_character_write(options->character, &clip, format, bin_uri, gltf, bin,
-                                      NULL, 0, err);
+      intomo_character_clip clip = {key_count, times, rotations, options->animation_name,
+                                    extras_json, 0, 0.0, NULL, {0, 0, 0}, {0, 0, 0}, 0, NULL};
+      double *path = NULL, *via = NULL;
+      if (options->markers) {
+        path = malloc(3 * key_count * sizeof(double));
+        via = malloc(3 * (report->knot_count + 1) * sizeof(double));
+        if (!path || !via) status = intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
+        for (size_t i = 0; path && i < key_count; i++) {
+          intomo_trajectory_sample at;
+          intomo_trajectory_eval(trajectory, times[i], &at);
+          memcpy(path + 3 * i, at.position_m, sizeof at.position_m);
+        }
+        for (size_t i = 0; via && report->knots && i < report->knot_count &&
+                           i < trajectory->knot_count; i++)
+          if (report->knots[i].kind == INTOMO_KNOT_VIA)
+            memcpy(via + 3 * clip.via_count++, trajectory->knots[i].position_m, 3 * sizeof(double));
+        clip.markers = 1;
+        clip.marker_radius_m = 0.02 * intomo_character_reach_m(options->character);
+        clip.path_m = path;
+        clip.via_m = via;
+        memcpy(clip.start_m, endpoints->start_m, sizeof clip.start_m);
+        memcpy(clip.target_m, endpoints->target_m, sizeof clip.target_m);
+      }
+      if (status == INTOMO_OK)
+        status = intomo_character_write(options->character, &clip, format, bin_uri, gltf, bin,
+                                        NULL, 0, err);
+      free(path);
+      free(via);
     }
     free(extras_json);
     intomo_bytes_destroy(&text);
@@ -138,8 +163,8 @@ intomo_status intomo_export_gltf_memory(const intomo_trajectory *trajectory,
                                  options ? options->fps : 0.0, &times, &key_count, err);
   if (status != INTOMO_OK) return status;
   if (options && options->character) {
-    status = character_clip(trajectory, report, options, times, key_count, format, bin_uri, gltf,
-                            bin, err);
+    status = character_clip(trajectory, endpoints, report, options, times, key_count, format,
+                            bin_uri, gltf, bin, err);
     free(times);
     return status;
   }

@@ -501,6 +501,100 @@ void MatrixToTrs(json *node) {
   (*node)["scale"] = {s[0], s[1], s[2]};
 }
 
+// A float accessor over values appended to bin, with min and max.
+size_t AddFloatAccessor(json *doc, std::vector<unsigned char> *bin, const std::vector<float> &v,
+                        int components, const char *type) {
+  const size_t at = AppendFloats(bin, v);
+  const size_t view = (*doc)["bufferViews"].size();
+  (*doc)["bufferViews"].push_back(
+      {{"buffer", 0}, {"byteOffset", at}, {"byteLength", 4 * v.size()}, {"target", 34962}});
+  std::vector<float> lo(components, 0.0f), hi(components, 0.0f);
+  for (size_t i = 0; i < v.size(); i++) {
+    const size_t c = i % components;
+    if (i < static_cast<size_t>(components) || v[i] < lo[c]) lo[c] = v[i];
+    if (i < static_cast<size_t>(components) || v[i] > hi[c]) hi[c] = v[i];
+  }
+  if (!doc->contains("accessors") || !(*doc)["accessors"].is_array())
+    (*doc)["accessors"] = json::array();
+  const size_t accessor = (*doc)["accessors"].size();
+  (*doc)["accessors"].push_back({{"bufferView", view},
+                                 {"componentType", 5126},
+                                 {"count", v.size() / components},
+                                 {"type", type},
+                                 {"min", lo},
+                                 {"max", hi}});
+  return accessor;
+}
+
+// The start, target and via-point markers (small octahedra) and the path (a
+// line strip) as new root nodes of the scene, named "intomo ...".
+void AddMarkers(json *doc, std::vector<unsigned char> *bin, const intomo_character_clip *clip) {
+  const float r = static_cast<float>(clip->marker_radius_m);
+  const std::vector<float> octahedron = {r, 0, 0, -r, 0, 0, 0, r, 0, 0, -r, 0, 0, 0, r, 0, 0, -r};
+  static const uint16_t kFaces[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4,
+                                      2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  Align(bin, 4, 0);
+  const size_t index_at = bin->size();
+  const unsigned char *p = reinterpret_cast<const unsigned char *>(kFaces);
+  bin->insert(bin->end(), p, p + sizeof kFaces);
+  const size_t index_view = (*doc)["bufferViews"].size();
+  (*doc)["bufferViews"].push_back(
+      {{"buffer", 0}, {"byteOffset", index_at}, {"byteLength", sizeof kFaces}, {"target", 34963}});
+  const size_t positions = AddFloatAccessor(doc, bin, octahedron, 3, "VEC3");
+  const size_t indices = (*doc)["accessors"].size();
+  (*doc)["accessors"].push_back({{"bufferView", index_view},
+                                 {"componentType", 5123},
+                                 {"count", 24},
+                                 {"type", "SCALAR"}});
+  std::vector<float> path(3 * clip->key_count);
+  for (size_t i = 0; i < path.size(); i++) path[i] = static_cast<float>(clip->path_m[i]);
+  const size_t path_positions = AddFloatAccessor(doc, bin, path, 3, "VEC3");
+  if (!doc->contains("materials") || !(*doc)["materials"].is_array())
+    (*doc)["materials"] = json::array();
+  const size_t material = (*doc)["materials"].size();
+  (*doc)["materials"].push_back(
+      {{"name", "intomo marker"},
+       {"pbrMetallicRoughness",
+        {{"baseColorFactor", {0.95, 0.45, 0.05, 1.0}}, {"metallicFactor", 0.0}}}});
+  if (!doc->contains("meshes") || !(*doc)["meshes"].is_array()) (*doc)["meshes"] = json::array();
+  const size_t marker_mesh = (*doc)["meshes"].size();
+  (*doc)["meshes"].push_back(
+      {{"name", "intomo marker"},
+       {"primitives",
+        {{{"attributes", {{"POSITION", positions}}}, {"indices", indices},
+          {"material", material}, {"mode", 4}}}}});
+  const size_t path_mesh = (*doc)["meshes"].size();
+  (*doc)["meshes"].push_back(
+      {{"name", "intomo path"},
+       {"primitives",
+        {{{"attributes", {{"POSITION", path_positions}}}, {"material", material}, {"mode", 3}}}}});
+  if (!doc->contains("nodes") || !(*doc)["nodes"].is_array()) (*doc)["nodes"] = json::array();
+  std::vector<size_t> added;
+  auto add_node = [&](const std::string &name, size_t mesh, const double *at) {
+    json node = {{"name", name}, {"mesh", mesh}};
+    if (at) node["translation"] = {at[0], at[1], at[2]};
+    added.push_back((*doc)["nodes"].size());
+    (*doc)["nodes"].push_back(node);
+  };
+  add_node("intomo Start", marker_mesh, clip->start_m);
+  add_node("intomo Target", marker_mesh, clip->target_m);
+  for (size_t i = 0; i < clip->via_count; i++)
+    add_node("intomo Via" + std::to_string(i), marker_mesh, clip->via_m + 3 * i);
+  add_node("intomo Path", path_mesh, nullptr);
+  // Into the scene the file shows (its "scene", else the first).
+  if (!doc->contains("scenes") || !(*doc)["scenes"].is_array() || (*doc)["scenes"].empty()) {
+    (*doc)["scenes"] = json::array({json{{"nodes", json::array()}}});
+    (*doc)["scene"] = 0;
+  }
+  size_t scene = doc->contains("scene") && (*doc)["scene"].is_number_unsigned()
+                     ? (*doc)["scene"].get<size_t>()
+                     : 0;
+  if (scene >= (*doc)["scenes"].size()) scene = 0;
+  json &nodes = (*doc)["scenes"][scene]["nodes"];
+  if (!nodes.is_array()) nodes = json::array();
+  for (size_t n : added) nodes.push_back(n);
+}
+
 std::string UniqueAnimationName(const json &doc, const std::string &wanted) {
   auto taken = [&](const std::string &candidate) {
     if (!doc.contains("animations") || !doc["animations"].is_array()) return false;
@@ -628,6 +722,7 @@ intomo_status Write(const intomo_character *c, const intomo_character_clip *clip
         {{"sampler", track}, {"target", {{"node", joints[track]}, {"path", "rotation"}}}});
     MatrixToTrs(&doc["nodes"][joints[track]]);
   }
+  if (clip->markers) AddMarkers(&doc, &bin, clip);
   if (clip->extras_json) {
     try {
       animation["extras"] = json::parse(clip->extras_json);

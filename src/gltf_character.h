@@ -38,6 +38,14 @@ typedef struct intomo_character_clip {
   const double *rotations;   /* 8 * key_count: upper arm x y z w, forearm x y z w */
   const char *animation_name; /* made unique among the file's own */
   const char *extras_json;   /* a JSON object for the animation's extras, or NULL */
+  /* Markers (markers 1): the start, the target, the via-points and the path
+   * as new nodes at the scene's root, sized marker_radius_m. */
+  int markers;
+  double marker_radius_m;
+  const double *path_m;      /* 3 * key_count: the hand at each key */
+  double start_m[3], target_m[3];
+  size_t via_count;
+  const double *via_m;       /* 3 * via_count */
 } intomo_character_clip;
 
 /* The character's file plus the clip: every node, mesh, skin, material,

@@ -305,6 +305,18 @@ done
 # already makes the next Reach.1.
 "$cli" fit "$wav" --character "$work/left.vrm" -o "$work/left2.vrm" --report "$work/left2.json" -q &&
   grep -q '"animation": "Reach.1"' "$work/left2.json" && ok || bad "a second Reach is not Reach.1: $(grep animation "$work/left2.json")"
+# Markers only when asked for: the start, target, via-points and path.
+"$cli" fit "$src/samples/three-accents.wav" --character "$chars/RiggedFigure.glb" -o "$work/mk.glb" --markers -q &&
+  node -e 'const b = require("fs").readFileSync(process.argv[1]);
+    const j = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)).toString());
+    const names = j.nodes.map(n => n.name);
+    const roots = j.scenes[j.scene || 0].nodes.map(i => j.nodes[i].name);
+    for (const n of ["intomo Start", "intomo Target", "intomo Via0", "intomo Via1", "intomo Path"])
+      if (!names.includes(n) || !roots.includes(n)) process.exit(1);' "$work/mk.glb" && ok ||
+  bad "--markers: the marker nodes are missing"
+"$cli" fit "$wav" --character "$chars/RiggedFigure.glb" -o "$work/mk.glb" -q &&
+  ! grep -q "intomo Target" "$work/mk.glb" && ok || bad "markers without --markers"
+expect_error "--markers without a character" "need --character" "--markers" -- fit "$wav" -o "$work/out.glb" --markers
 expect_error "--rig with a character" "built-in" "--character" -- fit "$wav" --character "$chars/debug_robot.vrm" -o "$work/out.glb" --rig none
 expect_error "--arm without a character" "need --character" "--arm" -- fit "$wav" -o "$work/out.glb" --arm left
 expect_error ".vrm from a plain glTF" "needs a VRM character" "$work/out.vrm" -- fit "$wav" --character "$chars/RiggedFigure.glb" -o "$work/out.vrm"

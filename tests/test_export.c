@@ -123,7 +123,7 @@ static void test_gltf_memory(void) {
   intomo_contour c;
   make_motion(&t, &e, &r, &c);
   intomo_bytes glb, bin;
-  intomo_clip_options o = {30.0, "take.wav", INTOMO_RIG_ARM, NULL, NULL, NULL};
+  intomo_clip_options o = {30.0, "take.wav", INTOMO_RIG_ARM, NULL, NULL, NULL, 0};
   CHECK_STATUS(intomo_export_gltf_memory(&t, &e, &r, &o, INTOMO_GLTF_BINARY, NULL, &glb, &bin,
                                          NULL),
                INTOMO_OK);
@@ -163,7 +163,7 @@ static void test_gltf_memory(void) {
   /* A file name that is not UTF-8 (Latin-1 e-acute, a stray continuation
    * byte, a truncated sequence): each bad byte becomes U+FFFD, the rest stays. */
   intomo_clip_options latin1 = {30.0, "caf\xe9-\x80-\xe6\x97.wav", INTOMO_RIG_NONE, NULL,
-                                NULL, NULL};
+                                NULL, NULL, 0};
   CHECK_STATUS(intomo_export_gltf_memory(&t, &e, &r, &latin1, INTOMO_GLTF_TEXT, "clip.bin",
                                          &text, &bin, NULL),
                INTOMO_OK);

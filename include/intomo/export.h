@@ -46,6 +46,8 @@ typedef struct intomo_clip_options {
                               the built-in figure (rig and arm above) */
   const char *animation_name; /* the added animation's name, default "Reach",
                               made unique among the character's own */
+  int markers;             /* with a character: 1 adds the start, target,
+                              via-point and path markers (nodes "intomo ...") */
 } intomo_clip_options;
 
 /* The name the character clip's animation gets for `wanted` (NULL: "Reach"):

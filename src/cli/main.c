@@ -66,6 +66,8 @@ static const char USAGE[] =
     "                         the names or the hierarchy\n"
     "  --animation NAME       the added animation's name (default Reach; made unique\n"
     "                         among the character's own)\n"
+    "  --markers              add the start, target, via-point and path markers to the\n"
+    "                         character's clip (the built-in figure always has them)\n"
     "  --rig arm|none         arm (default): a seated figure whose right arm reaches,\n"
     "                         the wrist on the hand by two-bone IK; none: hand only\n"
     "  --shoulder X,Y,Z       the right shoulder joint (default -0.19,1.02,0.05)\n"
@@ -144,6 +146,7 @@ typedef struct cli_options {
   intomo_character_options character_options;
   char arm_bones[3][INTOMO_JOINT_NAME_MAX];
   const char *animation;   /* --animation */
+  int markers;             /* --markers */
   const intomo_character *loaded; /* the character, once loaded (run_fit) */
   char animation_name[300];       /* the name the clip's animation gets */
   intomo_arm arm;
@@ -268,6 +271,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       takes_value = 0;
     } else if (strcmp(arg, "--longest-stretch") == 0) {
       o->contour.longest_stretch = 1;
+      takes_value = 0;
+    } else if (strcmp(arg, "--markers") == 0) {
+      o->markers = 1;
       takes_value = 0;
     } else if (strcmp(arg, "--json") == 0) {
       o->json = 1;
@@ -454,9 +460,10 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
   if (o->character && o->rig_given)
     return fail("--character %s: --rig, --shoulder, --upper-arm and --forearm shape the built-in "
                 "figure; the character's own arm is used%s", o->character, "");
-  if (!o->character && (o->character_options.arm_bones[0] || o->animation ||
+  if (!o->character && (o->character_options.arm_bones[0] || o->animation || o->markers ||
                         o->character_options.side != INTOMO_ARM_RIGHT))
-    return fail("--arm, --arm-bones and --animation need --character HERO.glb|.gltf|.vrm%s%s",
+    return fail("--arm, --arm-bones, --animation and --markers need --character "
+                "HERO.glb|.gltf|.vrm%s%s",
                 "", "");
   if (!o->input) return fail("%s: no INPUT given (a path, or - for standard input)%s",
                              o->command, "");
@@ -630,7 +637,7 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
   intomo_error err;
   intomo_output_set outputs = {0};
   intomo_clip_options clip = {o->fps, input_name(o), o->rig, &o->arm, o->loaded,
-                              o->animation_name[0] ? o->animation_name : NULL};
+                              o->animation_name[0] ? o->animation_name : NULL, o->markers};
   intomo_bytes bytes = {0};
   int rc = 0;
   const intomo_status clip_status =
