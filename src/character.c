@@ -519,7 +519,7 @@ static intomo_status measure_arm(intomo_character *c, const char *name, intomo_e
     world_rotation(c->nodes[chain[k]].world, q, scale);
     const double lo = fmin(fabs(scale[0]), fmin(fabs(scale[1]), fabs(scale[2])));
     const double hi = fmax(fabs(scale[0]), fmax(fabs(scale[1]), fabs(scale[2])));
-    if (hi - lo > SCALE_TOLERANCE * hi)
+    if (hi - lo > SCALE_TOLERANCE * hi && !c->warning[0])
       snprintf(c->warning, sizeof c->warning,
                "the arm joint %s is scaled non-uniformly (%.4g, %.4g, %.4g): the arm may "
                "shear as it turns",

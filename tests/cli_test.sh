@@ -305,6 +305,17 @@ done
 # already makes the next Reach.1.
 "$cli" fit "$wav" --character "$work/left.vrm" -o "$work/left2.vrm" --report "$work/left2.json" -q &&
   grep -q '"animation": "Reach.1"' "$work/left2.json" && ok || bad "a second Reach is not Reach.1: $(grep animation "$work/left2.json")"
+# The built-in figure's hand ends beside the cup, not in it: the cup's axis
+# is at least its radius plus the hand's from the hand's last position.
+"$cli" fit "$wav" -o "$work/cup.glb" --csv "$work/cup.csv" -q &&
+  node -e 'const fs = require("fs"); const b = fs.readFileSync(process.argv[1]);
+    const j = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)).toString());
+    const cup = j.nodes.find(n => n.name === "Target").translation;
+    const rows = fs.readFileSync(process.argv[2], "utf8").trim().split("\n");
+    const end = rows[rows.length - 1].split(",").slice(2, 5).map(Number);
+    const level = Math.hypot(cup[0] - end[0], cup[2] - end[2]);
+    if (!(level >= 0.04 + 0.02)) { console.error("cup axis " + level + " m from the hand"); process.exit(1); }' \
+    "$work/cup.glb" "$work/cup.csv" && ok || bad "the hand ends inside the cup"
 # Markers only when asked for: the start, target, via-points and path.
 "$cli" fit "$src/samples/three-accents.wav" --character "$chars/RiggedFigure.glb" -o "$work/mk.glb" --markers -q &&
   node -e 'const b = require("fs").readFileSync(process.argv[1]);

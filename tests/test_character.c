@@ -277,7 +277,37 @@ static void test_characters(void) {
   }
 }
 
+/* A non-uniform scale on an arm joint is loaded, with a warning naming it. */
+static void test_nonuniform_scale(void) {
+  const skeleton_names names = {{{"RightShoulder", "RightArm", "RightForeArm", "RightHand"},
+                                 {"LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"}}, NULL,
+                                NULL};
+  char *json = skeleton_json(&names);
+  /* Scale the right upper arm's node (the 5th node, index 4) by 1, 2, 1. */
+  char *at = strstr(json, "{\"name\":\"RightArm\"");
+  CHECK(at != NULL);
+  if (at) {
+    char *patched = malloc(strlen(json) + 64);
+    const size_t head = (size_t)(at - json) + 1;
+    memcpy(patched, json, head);
+    strcpy(patched + head, "\"scale\":[1,2,1],");
+    strcat(patched, json + head);
+    intomo_character c;
+    intomo_error err;
+    CHECK_STATUS(load_json(patched, INTOMO_ARM_RIGHT, NULL, &c, &err), INTOMO_OK);
+    CHECK_CONTAINS(c.warning, "RightArm");
+    CHECK_CONTAINS(c.warning, "non-uniformly");
+    intomo_character_destroy(&c);
+    CHECK_STATUS(load_json(json, INTOMO_ARM_RIGHT, NULL, &c, &err), INTOMO_OK);
+    CHECK(c.warning[0] == '\0');
+    intomo_character_destroy(&c);
+    free(patched);
+  }
+  free(json);
+}
+
 int main(void) {
+  test_nonuniform_scale();
   test_names();
   test_hierarchy();
   test_refusals();
