@@ -42,6 +42,7 @@ add_library(intomo STATIC
   src/fit.c
   src/fit_ceres.cc
   src/rig.c
+  src/rotation.c
   src/export.c
   src/gltf_write.cc
   src/character.c

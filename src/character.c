@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "gltf_character.h"
+#include "rotation.h"
 
 static const size_t DEFAULT_MAX_FILE_BYTES = (size_t)512 << 20;
 static const size_t NONE = (size_t)-1;
@@ -85,38 +86,6 @@ static void quat_normalise(double q[4]) {
   for (int k = 0; k < 4; k++) q[k] /= n;
 }
 
-/* The rotation whose matrix has columns x, y, z (orthonormal). */
-static void quat_from_columns(const double x[3], const double y[3], const double z[3],
-                              double q[4]) {
-  const double trace = x[0] + y[1] + z[2];
-  if (trace > 0.0) {
-    const double s = 2.0 * sqrt(trace + 1.0);
-    q[3] = 0.25 * s;
-    q[0] = (y[2] - z[1]) / s;
-    q[1] = (z[0] - x[2]) / s;
-    q[2] = (x[1] - y[0]) / s;
-  } else if (x[0] > y[1] && x[0] > z[2]) {
-    const double s = 2.0 * sqrt(1.0 + x[0] - y[1] - z[2]);
-    q[3] = (y[2] - z[1]) / s;
-    q[0] = 0.25 * s;
-    q[1] = (y[0] + x[1]) / s;
-    q[2] = (z[0] + x[2]) / s;
-  } else if (y[1] > z[2]) {
-    const double s = 2.0 * sqrt(1.0 + y[1] - x[0] - z[2]);
-    q[3] = (z[0] - x[2]) / s;
-    q[0] = (y[0] + x[1]) / s;
-    q[1] = 0.25 * s;
-    q[2] = (z[1] + y[2]) / s;
-  } else {
-    const double s = 2.0 * sqrt(1.0 + z[2] - x[0] - y[1]);
-    q[3] = (x[1] - y[0]) / s;
-    q[0] = (z[0] + x[2]) / s;
-    q[1] = (z[1] + y[2]) / s;
-    q[2] = 0.25 * s;
-  }
-  quat_normalise(q);
-}
-
 /* The rotation of a world matrix (columns normalised; scales returned). */
 static void world_rotation(const double m[16], double q[4], double scale[3]) {
   double c[3][3];
@@ -132,14 +101,14 @@ static void world_rotation(const double m[16], double q[4], double scale[3]) {
     scale[2] = -scale[2];
     for (int d = 0; d < 3; d++) c[2][d] = -c[2][d];
   }
-  quat_from_columns(c[0], c[1], c[2], q);
+  intomo_quaternion_from_columns(c[0], c[1], c[2], q);
 }
 
 /* The frame [u, n, u x n] as a rotation. */
 static void frame_rotation(const double u[3], const double n[3], double q[4]) {
   double w[3];
   cross3(u, n, w);
-  quat_from_columns(u, n, w, q);
+  intomo_quaternion_from_columns(u, n, w, q);
 }
 
 static void quat_axis_angle(const double axis[3], double angle, double q[4]) {

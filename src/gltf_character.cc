@@ -19,6 +19,7 @@
 // inputs and turn every exception into a status and a message.
 
 #include "gltf_character.h"
+#include "rotation.h"
 
 #include <climits>
 #include <cmath>
@@ -87,19 +88,27 @@ bool SafeRelative(const std::string &uri) {
   return true;
 }
 
-bool FileExistsInFolder(const std::string &path, void *user) {
-  auto *ctx = static_cast<ReadContext *>(user);
+// The path tinygltf asks for, relative to the file's folder, when external
+// files are allowed and it stays inside the folder; otherwise false, with
+// ctx->refused saying why.
+bool InFolder(ReadContext *ctx, const std::string &path, std::string *relative) {
   if (ctx->base_dir.empty()) {
     ctx->refused = "it refers to an external file (" + path + "), and a file in memory has no folder";
     return false;
   }
-  std::string relative = path;
+  *relative = path;
   const std::string prefix = ctx->base_dir + "/";
-  if (relative.compare(0, prefix.size(), prefix) == 0) relative = relative.substr(prefix.size());
-  if (!SafeRelative(relative)) {
-    ctx->refused = "its URI " + relative + " leaves the file's folder";
+  if (relative->compare(0, prefix.size(), prefix) == 0) *relative = relative->substr(prefix.size());
+  if (!SafeRelative(*relative)) {
+    ctx->refused = "its URI " + *relative + " leaves the file's folder";
     return false;
   }
+  return true;
+}
+
+bool FileExistsInFolder(const std::string &path, void *user) {
+  std::string relative;
+  if (!InFolder(static_cast<ReadContext *>(user), path, &relative)) return false;
   FILE *f = std::fopen(path.c_str(), "rb");
   if (!f) return false;
   std::fclose(f);
@@ -111,16 +120,8 @@ std::string ExpandNothing(const std::string &path, void *) { return path; }
 bool ReadInFolder(std::vector<unsigned char> *out, std::string *err, const std::string &path,
                   void *user) {
   auto *ctx = static_cast<ReadContext *>(user);
-  if (ctx->base_dir.empty()) {
-    ctx->refused = "it refers to an external file (" + path + ")";
-    if (err) *err = ctx->refused;
-    return false;
-  }
-  std::string relative = path;
-  const std::string prefix = ctx->base_dir + "/";
-  if (relative.compare(0, prefix.size(), prefix) == 0) relative = relative.substr(prefix.size());
-  if (!SafeRelative(relative)) {
-    ctx->refused = "its URI " + relative + " leaves the file's folder";
+  std::string relative;
+  if (!InFolder(ctx, path, &relative)) {
     if (err) *err = ctx->refused;
     return false;
   }
@@ -207,41 +208,7 @@ void RotationOf(const double m[16], double q[4], double scale[3]) {
     scale[2] = -scale[2];
     for (int r = 0; r < 3; r++) c[2][r] = -c[2][r];
   }
-  // c[col][row]: columns x, y, z.
-  const double m00 = c[0][0], m11 = c[1][1], m22 = c[2][2];
-  const double trace = m00 + m11 + m22;
-  if (trace > 0.0) {
-    double s = 2.0 * std::sqrt(trace + 1.0);
-    q[3] = 0.25 * s;
-    q[0] = (c[1][2] - c[2][1]) / s;
-    q[1] = (c[2][0] - c[0][2]) / s;
-    q[2] = (c[0][1] - c[1][0]) / s;
-  } else if (m00 > m11 && m00 > m22) {
-    double s = 2.0 * std::sqrt(1.0 + m00 - m11 - m22);
-    q[3] = (c[1][2] - c[2][1]) / s;
-    q[0] = 0.25 * s;
-    q[1] = (c[1][0] + c[0][1]) / s;
-    q[2] = (c[2][0] + c[0][2]) / s;
-  } else if (m11 > m22) {
-    double s = 2.0 * std::sqrt(1.0 + m11 - m00 - m22);
-    q[3] = (c[2][0] - c[0][2]) / s;
-    q[0] = (c[1][0] + c[0][1]) / s;
-    q[1] = 0.25 * s;
-    q[2] = (c[2][1] + c[1][2]) / s;
-  } else {
-    double s = 2.0 * std::sqrt(1.0 + m22 - m00 - m11);
-    q[3] = (c[0][1] - c[1][0]) / s;
-    q[0] = (c[2][0] + c[0][2]) / s;
-    q[1] = (c[2][1] + c[1][2]) / s;
-    q[2] = 0.25 * s;
-  }
-  double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-  if (!(n > 0.0)) {
-    q[0] = q[1] = q[2] = 0.0;
-    q[3] = 1.0;
-    return;
-  }
-  for (int k = 0; k < 4; k++) q[k] /= n;
+  intomo_quaternion_from_columns(c[0], c[1], c[2], q);
 }
 
 bool AllFinite(const std::vector<double> &v) {

@@ -4,6 +4,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "rotation.h"
+
 static const double MIN_SEGMENT_M = 0.05;
 static const double MAX_SEGMENT_M = 2.0;
 static const double REACH_TOLERANCE_M = 1e-9;
@@ -44,40 +46,6 @@ intomo_status intomo_arm_check(const intomo_arm *a, intomo_error *err) {
   if (!(dot3(a->pole, a->pole) > 0.0))
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "rig: the pole direction is zero");
   return INTOMO_OK;
-}
-
-/* Quaternion (x y z w) of the rotation matrix with columns x, y, z. */
-static void quaternion_from_axes(const double x[3], const double y[3], const double z[3],
-                                 double q[4]) {
-  const double m00 = x[0], m11 = y[1], m22 = z[2];
-  const double trace = m00 + m11 + m22;
-  if (trace > 0.0) {
-    double s = 2.0 * sqrt(trace + 1.0);
-    q[3] = 0.25 * s;
-    q[0] = (y[2] - z[1]) / s;
-    q[1] = (z[0] - x[2]) / s;
-    q[2] = (x[1] - y[0]) / s;
-  } else if (m00 > m11 && m00 > m22) {
-    double s = 2.0 * sqrt(1.0 + m00 - m11 - m22);
-    q[3] = (y[2] - z[1]) / s;
-    q[0] = 0.25 * s;
-    q[1] = (y[0] + x[1]) / s;
-    q[2] = (z[0] + x[2]) / s;
-  } else if (m11 > m22) {
-    double s = 2.0 * sqrt(1.0 + m11 - m00 - m22);
-    q[3] = (z[0] - x[2]) / s;
-    q[0] = (y[0] + x[1]) / s;
-    q[1] = 0.25 * s;
-    q[2] = (z[1] + y[2]) / s;
-  } else {
-    double s = 2.0 * sqrt(1.0 + m22 - m00 - m11);
-    q[3] = (x[1] - y[0]) / s;
-    q[0] = (z[0] + x[2]) / s;
-    q[1] = (z[1] + y[2]) / s;
-    q[2] = 0.25 * s;
-  }
-  double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-  for (int k = 0; k < 4; k++) q[k] /= n;
 }
 
 intomo_status intomo_arm_solve(const intomo_arm *arm, const double wrist_m[3],
@@ -133,7 +101,7 @@ intomo_status intomo_arm_solve(const intomo_arm *arm, const double wrist_m[3],
   normalise3(x);
   for (int d = 0; d < 3; d++) y[d] = -upper[d];
   cross3(x, y, z);
-  quaternion_from_axes(x, y, z, pose->shoulder_rotation);
+  intomo_quaternion_from_columns(x, y, z, pose->shoulder_rotation);
   /* The elbow turns the forearm about X: (0, -1, 0) -> (0, -cos phi, -sin phi). */
   const double phi = atan2(-dot3(fore, z), -dot3(fore, y));
   pose->elbow_rotation[0] = sin(0.5 * phi);
