@@ -67,7 +67,7 @@ if(NOT INTOMO_SOURCES)
   set(INTOMO_SOURCES
     src/status.c src/decode.c src/contour.c src/pitch.c src/segment.c src/trajectory.c
     src/fit.c src/fit_ceres.cc src/rig.c src/export.c src/gltf_write.cc src/plot.c
-    src/report.c)
+    src/report.c src/character.c src/gltf_character.cc src/text.c)
 endif()
 list(TRANSFORM INTOMO_SOURCES PREPEND "${INTOMO_ROOT}/")
 string(REPLACE ";" " " _intomo_sources_shown "${INTOMO_SOURCES}")
@@ -85,7 +85,7 @@ target_link_libraries(intomo_fuzzlib
   PRIVATE Ceres::ceres TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           PkgConfig::KISSFFT PkgConfig::SNDFILE m)
 
-set(INTOMO_FUZZ_HARNESSES decode analyse segment fit gltf)
+set(INTOMO_FUZZ_HARNESSES decode analyse segment fit gltf character)
 foreach(name IN LISTS INTOMO_FUZZ_HARNESSES)
   add_executable(fuzz_${name} fuzz_${name}.c)
   target_link_libraries(fuzz_${name} PRIVATE intomo_fuzzlib m)

@@ -24,7 +24,7 @@ ROOT=$(pwd)
 SECONDS_PER=${1:-60}
 JOBS=${2:-2}
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
-HARNESSES=${FUZZ_HARNESSES:-decode analyse segment fit gltf}
+HARNESSES=${FUZZ_HARNESSES:-decode analyse segment fit gltf character}
 RSS_LIMIT_MB=${FUZZ_RSS_LIMIT_MB:-2048}
 TIMEOUT_S=${FUZZ_TIMEOUT_S:-10}
 
@@ -195,10 +195,45 @@ seed_gltf() {
     >"$dir/seed-still"
 }
 
+seed_character() {
+  # A character file as it is (right arm, found), or a control byte, the
+  # --arm-bones names (each ended by a 0 byte) and the file (see
+  # fuzz_character.c): the test characters, truncated copies of them, and the
+  # small hand-made glTFs of fuzz/seeds/character/ (data: URI buffers).
+  local dir=$CORPUS/character
+  mkdir -p "$dir"
+  local f stem
+  for f in tests/data/characters/*.glb tests/data/characters/*.vrm fuzz/seeds/character/*.gltf; do
+    stem=$(basename "$f")
+    cp "$f" "$dir/seed-$stem"
+    # the left arm, a target out of reach, 2 fps
+    { bytes 81; cat "$f"; } >"$dir/seed-$stem-left-far"
+  done
+  for f in tests/data/characters/*.glb tests/data/characters/*.vrm; do
+    stem=$(basename "$f")
+    head -c 20 "$f" >"$dir/seed-$stem-header"
+    head -c 2000 "$f" >"$dir/seed-$stem-2k"
+  done
+  # --arm-bones UPPER,FOREARM,HAND and UPPER,FOREARM
+  { bytes 2; printf 'arm_joint_R_1\0arm_joint_R_2\0arm_joint_R_3\0'; cat tests/data/characters/RiggedFigure.glb; } \
+    >"$dir/seed-rigged-arm-bones"
+  { bytes 4; printf 'upper_arm.R\0lower_arm.R\0'; cat tests/data/characters/debug_robot.vrm; } \
+    >"$dir/seed-robot-arm-bones"
+  { bytes 3; printf 'UpperArm.L\0ForeArm.L\0Hand.L\0'; cat fuzz/seeds/character/seed-named-arm.gltf; } \
+    >"$dir/seed-named-arm-bones-left"
+  # the same joint twice, a name no node has, the hand only
+  { bytes 4; printf 'j2\0j2\0'; cat fuzz/seeds/character/seed-hierarchy-arm.gltf; } >"$dir/seed-same-joint"
+  { bytes 4; printf 'NoSuchBone\0j3\0'; cat fuzz/seeds/character/seed-hierarchy-arm.gltf; } >"$dir/seed-no-such"
+  { bytes 6; printf 'Hand.R\0'; cat fuzz/seeds/character/seed-named-arm.gltf; } >"$dir/seed-hand-only"
+  printf '{"asset":{"version":"1.0"}}' >"$dir/seed-gltf1"
+  printf '{"asset":{"version":"2.0"},"nodes":[{"name":"a"}]}' >"$dir/seed-one-node"
+  printf '[1,2,3]' >"$dir/seed-array"
+}
+
 # --- run --------------------------------------------------------------------
 mkdir -p "$BUILD/logs"
 for name in $HARNESSES; do
-  [ -x "$BUILD/fuzz_$name" ] || die "no harness $BUILD/fuzz_$name (known: decode analyse segment fit gltf)"
+  [ -x "$BUILD/fuzz_$name" ] || die "no harness $BUILD/fuzz_$name (known: decode analyse segment fit gltf character)"
   "seed_$name"
   mkdir -p "fuzz/crashes/$name"
 done
@@ -210,6 +245,14 @@ max_len_for() {
     segment) echo 4100 ;;
     fit) echo 640 ;;
     gltf) echo 1024 ;;
+    character) echo 262144 ;; # the test characters whole (the largest is 203 KB)
+  esac
+}
+
+# Extra libFuzzer arguments of a harness: a dictionary of glTF's keywords.
+extra_args_for() {
+  case "$1" in
+    character) echo "-dict=fuzz/character.dict" ;;
   esac
 }
 
@@ -240,6 +283,8 @@ run_one() {
     -max_total_time="$SECONDS_PER" -rss_limit_mb="$RSS_LIMIT_MB" -timeout="$TIMEOUT_S"
     -print_final_stats=1 -max_len="$(max_len_for "$name")"
     -artifact_prefix="fuzz/crashes/$name/")
+  # shellcheck disable=SC2207
+  cmd+=($(extra_args_for "$name"))
   echo "${cmd[*]}" >"$BUILD/logs/$name.cmd"
   "${cmd[@]}" >"$BUILD/logs/$name.log" 2>&1
   echo $? >"$BUILD/logs/$name.rc"

@@ -45,15 +45,25 @@ add_executable(make_bad_inputs make_bad_inputs.c)
 target_link_libraries(make_bad_inputs PRIVATE intomo_warnings m)
 add_test(NAME bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.sh
   $<TARGET_FILE:intomo_cli> $<TARGET_FILE:make_bad_inputs> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+# Bad character files (fit --character): refused cleanly, nothing written.
+add_test(NAME bad_character COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_character_test.sh
+  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:make_bad_inputs> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 
 # Inputs that once broke the library (fuzz/crashes/NAME, kept by fuzz/run.sh)
 # replayed through their libFuzzer harness without libFuzzer; the decode
-# harness also replays the sample voices.
-foreach(harness decode analyse segment fit gltf)
+# harness also replays the sample voices, the character harness the test
+# characters and its hand-made seeds.
+foreach(harness decode analyse segment fit gltf character)
   file(GLOB inputs ${PROJECT_SOURCE_DIR}/fuzz/crashes/${harness}/*)
   if(harness STREQUAL "decode")
     file(GLOB samples ${PROJECT_SOURCE_DIR}/samples/*.wav)
     list(APPEND inputs ${samples})
+  endif()
+  if(harness STREQUAL "character")
+    file(GLOB characters ${PROJECT_SOURCE_DIR}/tests/data/characters/*.glb
+      ${PROJECT_SOURCE_DIR}/tests/data/characters/*.vrm
+      ${PROJECT_SOURCE_DIR}/fuzz/seeds/character/*.gltf)
+    list(APPEND inputs ${characters})
   endif()
   if(inputs)
     add_executable(fuzz_replay_${harness} ${PROJECT_SOURCE_DIR}/fuzz/fuzz_${harness}.c fuzz_replay.c)

@@ -1,6 +1,9 @@
 /* Writes the files of the bad-input suite (tests/bad_input_test.sh) into a
  * directory: byte-exact WAV files with broken or extreme headers and signals
- * a voice tracker must refuse, and a few valid but unusual ones.
+ * a voice tracker must refuse, and a few valid but unusual ones; and the
+ * character files of tests/bad_character_test.sh (char-*.gltf, char-*.glb):
+ * broken glTF, arms that cannot be found or used, graphs that are not trees,
+ * huge counts and URIs that leave the file's folder.
  * usage: make_bad_inputs DIR */
 #define _XOPEN_SOURCE 700
 #include <math.h>
@@ -106,6 +109,100 @@ static void float_with(const char *name, float bad) {
   fclose(f);
 }
 
+/* --- characters ------------------------------------------------------------ */
+
+/* A right arm along -X (the figure faces +Z): Armature > Spine >
+ * UpperArm.R > ForeArm.R > Hand.R, no skin, no mesh. */
+static const char ARM_NODES[] =
+    "{\"name\":\"Armature\",\"children\":[1]},"
+    "{\"name\":\"Spine\",\"translation\":[0,1.2,0],\"children\":[2]},"
+    "{\"name\":\"UpperArm.R\",\"translation\":[-0.2,0.3,0],\"children\":[3]},"
+    "{\"name\":\"ForeArm.R\",\"translation\":[-0.3,0,0],\"children\":[4]},"
+    "{\"name\":\"Hand.R\",\"translation\":[-0.25,0,0]}";
+
+/* A glTF 2.0 file of the nodes (the inside of the array) and more members. */
+static void gltf_text(const char *name, const char *nodes, const char *more) {
+  FILE *f = open_out(name);
+  fprintf(f, "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
+             "\"nodes\":[%s]%s}\n", nodes, more);
+  fclose(f);
+}
+
+/* A GLB of the arm, cut to keep bytes (0: whole). */
+static void glb_arm(const char *name, size_t keep) {
+  char json[1024];
+  int n = snprintf(json, sizeof json,
+                   "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
+                   "\"nodes\":[%s]}", ARM_NODES);
+  while (n % 4) json[n++] = ' ';
+  unsigned char bytes[1100];
+  size_t size = 0;
+  const uint32_t words[5] = {0x46546C67u, 2, (uint32_t)(20 + n), (uint32_t)n, 0x4E4F534Au};
+  for (int w = 0; w < 5; w++)
+    for (int b = 0; b < 4; b++) bytes[size++] = (unsigned char)(words[w] >> (8 * b));
+  memcpy(bytes + size, json, (size_t)n);
+  size += (size_t)n;
+  FILE *f = open_out(name);
+  fwrite(bytes, 1, keep && keep < size ? keep : size, f);
+  fclose(f);
+}
+
+static void characters(void) {
+  FILE *f = open_out("char-not-gltf.glb");
+  fputs("hello, this is not a character\n", f);
+  fclose(f);
+  glb_arm("char-arm.glb", 0);
+  glb_arm("char-truncated.glb", 60);
+  f = open_out("char-gltf1.gltf");
+  fputs("{\"asset\":{\"version\":\"1.0\"},\"nodes\":{\"root\":{\"name\":\"root\"}}}\n", f);
+  fclose(f);
+  gltf_text("char-arm.gltf", ARM_NODES, "");
+  /* No skin, no names, no chain of three joints out from the body. */
+  gltf_text("char-no-arm.gltf",
+            "{\"name\":\"Root\",\"children\":[1]},"
+            "{\"name\":\"Box\",\"translation\":[0,1,0]}", "");
+  /* A skinned chain of two joints: one bone, no arm. */
+  gltf_text("char-two-joints.gltf",
+            "{\"name\":\"Root\",\"children\":[1]},"
+            "{\"name\":\"j1\",\"translation\":[-0.2,1.4,0],\"children\":[2]},"
+            "{\"name\":\"j2\",\"translation\":[-0.3,0,0]}",
+            ",\"skins\":[{\"joints\":[1,2]}]");
+  /* The forearm joint on the upper arm's: a bone of no length. */
+  gltf_text("char-zero-bone.gltf",
+            "{\"name\":\"Armature\",\"children\":[1]},"
+            "{\"name\":\"Spine\",\"translation\":[0,1.2,0],\"children\":[2]},"
+            "{\"name\":\"UpperArm.R\",\"translation\":[-0.2,0.3,0],\"children\":[3]},"
+            "{\"name\":\"ForeArm.R\",\"children\":[4]},"
+            "{\"name\":\"Hand.R\",\"translation\":[-0.25,0,0]}", "");
+  /* The forearm's child is the upper arm: a cycle. */
+  gltf_text("char-cycle.gltf",
+            "{\"name\":\"Armature\",\"children\":[1]},"
+            "{\"name\":\"Spine\",\"translation\":[0,1.2,0]},"
+            "{\"name\":\"UpperArm.R\",\"translation\":[-0.2,0.3,0],\"children\":[3]},"
+            "{\"name\":\"ForeArm.R\",\"translation\":[-0.3,0,0],\"children\":[4]},"
+            "{\"name\":\"Hand.R\",\"translation\":[-0.25,0,0],\"children\":[2]}", "");
+  /* The upper arm is a child of both the spine and the root. */
+  gltf_text("char-two-parents.gltf",
+            "{\"name\":\"Armature\",\"children\":[1,2]},"
+            "{\"name\":\"Spine\",\"translation\":[0,1.2,0],\"children\":[2]},"
+            "{\"name\":\"UpperArm.R\",\"translation\":[-0.2,0.3,0],\"children\":[3]},"
+            "{\"name\":\"ForeArm.R\",\"translation\":[-0.3,0,0],\"children\":[4]},"
+            "{\"name\":\"Hand.R\",\"translation\":[-0.25,0,0]}", "");
+  /* 200000 nodes. */
+  f = open_out("char-huge.gltf");
+  fputs("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[", f);
+  for (long i = 0; i < 200000; i++) fputs(i ? ",{}" : "{}", f);
+  fputs("]}\n", f);
+  fclose(f);
+  /* Buffers outside the file's folder, and one that is missing. */
+  gltf_text("char-parent-uri.gltf", ARM_NODES,
+            ",\"buffers\":[{\"byteLength\":4,\"uri\":\"../secret.bin\"}]");
+  gltf_text("char-absolute-uri.gltf", ARM_NODES,
+            ",\"buffers\":[{\"byteLength\":4,\"uri\":\"/etc/passwd\"}]");
+  gltf_text("char-missing-bin.gltf", ARM_NODES,
+            ",\"buffers\":[{\"byteLength\":4,\"uri\":\"missing.bin\"}]");
+}
+
 int main(int argc, char **argv) {
   if (argc != 2) {
     fprintf(stderr, "usage: make_bad_inputs DIR\n");
@@ -153,5 +250,6 @@ int main(int argc, char **argv) {
   pcm16("64-channels.wav", 64, 16000, 1.0, hum);
   /* Eleven minutes: refused before it is read whole. */
   pcm16("eleven-minutes.wav", 1, 8000, 660.0, silence);
+  characters();
   return 0;
 }

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Bad character files through the CLI (fit --character): each case exits 1
+# with exactly one line on standard error, starting "intomo: ", that names
+# the character file (or the option) and the reason, and leaves no output
+# file. The files come from make_bad_inputs (char-*).
+# usage: bad_character_test.sh INTOMO MAKE_BAD_INPUTS SOURCE_DIR BUILD_DIR
+set -u
+cli=$1 maker=$2 src=$3 build=$4
+work=$(mktemp -d "$build/bad-character.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+passed=0 failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
+mkdir "$work/in" "$work/out"
+"$maker" "$work/in" >/dev/null || { echo "bad_character: make_bad_inputs failed" >&2; exit 1; }
+wav=$src/samples/one-accent.wav
+# Beside the characters' folder: what ../secret.bin would reach.
+printf 'SECRET' > "$work/secret.bin"
+
+# refuses DESCRIPTION PATTERN NAMED -- ARGS...: exit 1, exactly one stderr
+# line starting "intomo: " containing NAMED and matching PATTERN, nothing
+# in $work/out.
+refuses() {
+  local what=$1 pattern=$2 named=$3
+  shift 4
+  rm -rf "$work/out" && mkdir "$work/out"
+  timeout 120 "$cli" "$@" > "$work/stdout" 2> "$work/stderr"
+  local rc=$?
+  local lines; lines=$(wc -l < "$work/stderr")
+  local line; line=$(head -n 1 "$work/stderr")
+  echo "$what: exit $rc: $line"
+  if [ $rc -ne 1 ]; then bad "$what: exit $rc, not 1"; cat "$work/stderr" >&2; return; fi
+  if [ "$lines" -ne 1 ]; then bad "$what: $lines lines on stderr: $(cat "$work/stderr")"; return; fi
+  case "$line" in "intomo: "*) ;; *) bad "$what: does not start with 'intomo: ': $line"; return ;; esac
+  grep -qF -- "$named" "$work/stderr" || { bad "$what: does not name $named: $line"; return; }
+  grep -qiE -- "$pattern" "$work/stderr" || { bad "$what: reason not /$pattern/: $line"; return; }
+  if [ -n "$(ls -A "$work/out")" ]; then bad "$what: left $(ls -A "$work/out")"; return; fi
+  ok
+}
+# character_refused DESCRIPTION PATTERN FILE [OPTIONS...]
+character_refused() {
+  local what=$1 pattern=$2 file=$3
+  shift 3
+  refuses "$what" "$pattern" "$file" -- fit "$wav" --character "$file" -o "$work/out/clip.glb" \
+    --report "$work/out/fit.json" "$@"
+}
+
+in=$work/in
+# The good arm the broken ones are made from loads and poses (else the
+# refusals below would prove nothing).
+rm -rf "$work/out" && mkdir "$work/out"
+if "$cli" fit "$wav" --character "$in/char-arm.gltf" -o "$work/out/clip.glb" -q 2>"$work/stderr" &&
+  [ -s "$work/out/clip.glb" ]; then ok
+else bad "the good arm (char-arm.gltf) did not give a clip: $(cat "$work/stderr")"; fi
+if "$cli" fit "$wav" --character "$in/char-arm.glb" -o "$work/out/clip.glb" -q 2>"$work/stderr" &&
+  [ -s "$work/out/clip.glb" ]; then ok
+else bad "the good arm (char-arm.glb) did not give a clip: $(cat "$work/stderr")"; fi
+
+character_refused "not glTF at all" "not glTF" "$in/char-not-gltf.glb"
+character_refused "a truncated GLB" "truncated" "$in/char-truncated.glb"
+character_refused "JSON that is not glTF 2.0" "not glTF 2\.0" "$in/char-gltf1.gltf"
+character_refused "no skin and no arm" "no right arm found" "$in/char-no-arm.gltf"
+character_refused "a chain of two joints" "no right arm found" "$in/char-two-joints.gltf"
+character_refused "a forearm joint on the upper arm's" "one bone only" "$in/char-zero-bone.gltf"
+character_refused "--arm-bones naming one joint twice" "must be below|one bone" "$in/char-arm.gltf" \
+  --arm-bones UpperArm.R,UpperArm.R
+character_refused "a node that is its own ancestor" "own ancestor" "$in/char-cycle.gltf"
+character_refused "a node with two parents" "two parents" "$in/char-two-parents.gltf"
+character_refused "200000 nodes" "more than 100000 nodes" "$in/char-huge.gltf"
+character_refused "a buffer URI ../secret.bin" "leaves the file's folder" "$in/char-parent-uri.gltf"
+character_refused "a buffer URI /etc/passwd" "leaves the file's folder" "$in/char-absolute-uri.gltf"
+character_refused "a missing external buffer" "missing\.bin" "$in/char-missing-bin.gltf"
+character_refused "--arm-bones naming no node" "no node is named NoSuchBone" "$in/char-arm.gltf" \
+  --arm-bones NoSuchBone,ForeArm.R
+refuses "a .vrm clip of a plain .glb character" "needs a VRM character" "$work/out/clip.vrm" -- \
+  fit "$wav" --character "$in/char-arm.glb" -o "$work/out/clip.vrm"
+refuses "a missing character file" "No such file" "$in/char-none.glb" -- \
+  fit "$wav" --character "$in/char-none.glb" -o "$work/out/clip.glb"
+
+echo "bad_character: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
