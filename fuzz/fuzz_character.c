@@ -221,6 +221,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
                                        "clip.bin", &gltf, &bin, &err);
     FUZZ_CHECK(status != INTOMO_ERR_INTERNAL);
     /* The same keys as posed above: the same answer. */
+    if (trajectory_ok && status != posed)
+      fprintf(stderr, "fuzz_character: export: %s: %s\n", intomo_status_str(status), err.message);
     if (trajectory_ok) FUZZ_CHECK(status == posed);
     if (status != INTOMO_OK) {
       FUZZ_CHECK(gltf.data == NULL && gltf.size == 0 && bin.data == NULL && bin.size == 0);

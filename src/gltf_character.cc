@@ -355,6 +355,27 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
                 "not a glTF file tinygltf can read" + (why.empty() ? "" : " (" + why + ")"));
   }
   for (const auto &buffer : model.buffers) document->buffers.push_back(buffer.data);
+  // What the writer relies on and tinygltf does not check: every buffer view
+  // in a buffer, every matrix 16 numbers.
+  for (size_t i = 0; i < model.bufferViews.size(); i++) {
+    const int buffer = model.bufferViews[i].buffer;
+    if (buffer < 0 || static_cast<size_t>(buffer) >= model.buffers.size())
+      return Fail(err, INTOMO_ERR_CHARACTER, name,
+                  "buffer view " + std::to_string(i) + " names a buffer " +
+                      std::to_string(buffer) + " that does not exist");
+  }
+  if (document->doc.contains("nodes") && document->doc["nodes"].is_array()) {
+    const json &nodes = document->doc["nodes"];
+    for (size_t i = 0; i < nodes.size(); i++) {
+      if (!nodes[i].is_object() || !nodes[i].contains("matrix")) continue;
+      const json &matrix = nodes[i]["matrix"];
+      bool numbers = matrix.is_array() && matrix.size() == 16;
+      for (size_t k = 0; numbers && k < 16; k++) numbers = matrix[k].is_number();
+      if (!numbers)
+        return Fail(err, INTOMO_ERR_CHARACTER, name,
+                    "node " + std::to_string(i) + " has a matrix that is not 16 numbers");
+    }
+  }
 
   const size_t n = model.nodes.size();
   if (n == 0) return Fail(err, INTOMO_ERR_CHARACTER, name, "it has no nodes, so no arm");
