@@ -182,9 +182,8 @@ static int name_words(const char *name, char words[MAX_TOKENS][TOKEN_MAX]) {
                                       isdigit((unsigned char)previous));
     const int digit_break = isdigit(c) && isalpha((unsigned char)previous);
     if ((separator || camel || digit_break) && length > 0) {
-      if (count == MAX_TOKENS) return count;
       words[count][length] = '\0';
-      count++;
+      if (++count == MAX_TOKENS) return count; /* the rest of the name is not read */
       length = 0;
     }
     if (c == 0) break;
