@@ -352,6 +352,22 @@ static intomo_status arm_by_hierarchy(intomo_character *c, const double centre[3
   for (size_t i = 0; i < c->node_count; i++) any_joints |= c->nodes[i].is_joint;
   size_t chains[MAX_CANDIDATES][3];
   size_t chain_count = 0;
+  /* Each node's children in index order (first child, next sibling), so that
+   * a walk does not scan every node at each step: with many candidate starts
+   * that was quadratic in the nodes (a star of 100000 took minutes). */
+  size_t *first_child = malloc(c->node_count * sizeof *first_child);
+  size_t *next_sibling = malloc(c->node_count * sizeof *next_sibling);
+  if (!first_child || !next_sibling) {
+    free(first_child);
+    free(next_sibling);
+    return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", name);
+  }
+  for (size_t i = 0; i < c->node_count; i++) first_child[i] = next_sibling[i] = NONE;
+  for (size_t i = c->node_count; i-- > 0;)
+    if (c->nodes[i].parent >= 0) {
+      next_sibling[i] = first_child[c->nodes[i].parent];
+      first_child[c->nodes[i].parent] = i;
+    }
   for (size_t start = 0; start < c->node_count; start++) {
     const intomo_character_node *s = &c->nodes[start];
     if (any_joints && !s->is_joint) continue;
@@ -377,7 +393,8 @@ static intomo_status arm_by_hierarchy(intomo_character *c, const double centre[3
     chain[length++] = at;
     while (length < 64) {
       size_t kids[16];
-      const size_t n = children_of(c, at, kids, 16);
+      size_t n = 0;
+      for (size_t k = first_child[at]; k != NONE && n < 16; k = next_sibling[k]) kids[n++] = k;
       size_t next = NONE;
       double best = 0.0;
       double here[3];
@@ -423,6 +440,8 @@ static intomo_status arm_by_hierarchy(intomo_character *c, const double centre[3
     }
     chain_count++;
   }
+  free(first_child);
+  free(next_sibling);
   if (chain_count > 1) {
     char text[300] = "";
     for (size_t i = 0; i < chain_count && i < MAX_CANDIDATES; i++) {

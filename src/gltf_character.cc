@@ -395,13 +395,24 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
       parent[child] = static_cast<long>(i);
     }
   }
-  for (size_t i = 0; i < n; i++) {  // a cycle: a walk up that never ends
-    long at = parent[i];
-    for (size_t steps = 0; at != -1; steps++) {
-      if (steps > n || static_cast<size_t>(at) == i)
+  // A cycle: a walk up that comes back to a node of the same walk. A node
+  // whose walk reached a root is not walked again, so this is linear in the
+  // nodes (a chain of 100000 nodes walked from each took minutes).
+  {
+    std::vector<char> state(n, 0);  // 0 not seen, 1 on this walk, 2 reaches a root
+    std::vector<size_t> walk;
+    for (size_t i = 0; i < n; i++) {
+      long at = static_cast<long>(i);
+      while (at != -1 && state[at] == 0) {
+        state[at] = 1;
+        walk.push_back(static_cast<size_t>(at));
+        at = parent[at];
+      }
+      if (at != -1 && state[at] == 1)
         return Fail(err, INTOMO_ERR_CHARACTER, name,
-                    "node " + std::to_string(i) + " is its own ancestor");
-      at = parent[at];
+                    "node " + std::to_string(at) + " is its own ancestor");
+      for (size_t k : walk) state[k] = 2;
+      walk.clear();
     }
   }
   std::vector<double> local(16 * n), world(16 * n);
