@@ -305,6 +305,10 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
       return Fail(err, INTOMO_ERR_CHARACTER, name, "a GLB of version " + std::to_string(version) +
                                                        ", not glTF 2.0");
     if (length > size) return Fail(err, INTOMO_ERR_CHARACTER, name, "a truncated GLB");
+    if (length < 20)  // else length - 20 below wraps and the JSON chunk is read past the end
+      return Fail(err, INTOMO_ERR_CHARACTER, name,
+                  "a GLB whose header gives a length of " + std::to_string(length) +
+                      " bytes, shorter than its headers");
     const uint32_t json_length = ReadU32(bytes + 12), json_type = ReadU32(bytes + 16);
     if (json_type != kChunkJson || json_length > length - 20)
       return Fail(err, INTOMO_ERR_CHARACTER, name, "a GLB whose first chunk is not its JSON");

@@ -194,6 +194,22 @@ static void characters(void) {
   for (long i = 0; i < 200000; i++) fputs(i ? ",{}" : "{}", f);
   fputs("]}\n", f);
   fclose(f);
+  /* 100000 nodes under the limit, in a chain and in a star of joints out on
+   * the side: refused in seconds, not minutes (no walk over all nodes from
+   * each node). */
+  f = open_out("char-chain.gltf");
+  fputs("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[", f);
+  for (long i = 0; i < 100000; i++)
+    fprintf(f, i + 1 < 100000 ? "%s{\"children\":[%ld]}" : "%s{}", i ? "," : "", i + 1);
+  fputs("]}\n", f);
+  fclose(f);
+  f = open_out("char-star.gltf");
+  fputs("{\"asset\":{\"version\":\"2.0\"},\"nodes\":[{\"children\":[", f);
+  for (long i = 1; i < 100000; i++) fprintf(f, i > 1 ? ",%ld" : "%ld", i);
+  fputs("]}", f);
+  for (long i = 1; i < 100000; i++) fputs(",{\"translation\":[-1,0,0]}", f);
+  fputs("]}\n", f);
+  fclose(f);
   /* Buffers outside the file's folder, and one that is missing. */
   gltf_text("char-parent-uri.gltf", ARM_NODES,
             ",\"buffers\":[{\"byteLength\":4,\"uri\":\"../secret.bin\"}]");
