@@ -58,6 +58,7 @@ else bad "the good arm (char-arm.glb) did not give a clip: $(cat "$work/stderr")
 
 character_refused "not glTF at all" "not glTF" "$in/char-not-gltf.glb"
 character_refused "a truncated GLB" "truncated" "$in/char-truncated.glb"
+character_refused "a GLB header of length 0" "shorter than its headers" "$in/char-zero-length.glb"
 character_refused "JSON that is not glTF 2.0" "not glTF 2\.0" "$in/char-gltf1.gltf"
 character_refused "no skin and no arm" "no right arm found" "$in/char-no-arm.gltf"
 character_refused "a chain of two joints" "no right arm found" "$in/char-two-joints.gltf"

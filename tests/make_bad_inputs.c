@@ -153,6 +153,10 @@ static void characters(void) {
   fclose(f);
   glb_arm("char-arm.glb", 0);
   glb_arm("char-truncated.glb", 60);
+  /* A GLB header whose length (0) is shorter than the headers themselves. */
+  f = open_out("char-zero-length.glb");
+  fwrite("glTF\x02\x00\x00\x00\x00\x00\x00\x00\x14\x00\x00\x00JSON", 1, 20, f);
+  fclose(f);
   f = open_out("char-gltf1.gltf");
   fputs("{\"asset\":{\"version\":\"1.0\"},\"nodes\":{\"root\":{\"name\":\"root\"}}}\n", f);
   fclose(f);
