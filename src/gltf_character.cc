@@ -282,6 +282,10 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
       return Fail(err, INTOMO_ERR_CHARACTER, name, "a GLB of version " + std::to_string(version) +
                                                        ", not glTF 2.0");
     if (length > size) return Fail(err, INTOMO_ERR_CHARACTER, name, "a truncated GLB");
+    if (length < 20)  // else length - 20 below wraps and the JSON chunk is read past the end
+      return Fail(err, INTOMO_ERR_CHARACTER, name,
+                  "a GLB whose header gives a length of " + std::to_string(length) +
+                      " bytes, shorter than its headers");
     const uint32_t json_length = ReadU32(bytes + 12), json_type = ReadU32(bytes + 16);
     if (json_type != kChunkJson || json_length > length - 20)
       return Fail(err, INTOMO_ERR_CHARACTER, name, "a GLB whose first chunk is not its JSON");
@@ -332,6 +336,27 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
                 "not a glTF file tinygltf can read" + (why.empty() ? "" : " (" + why + ")"));
   }
   for (const auto &buffer : model.buffers) document->buffers.push_back(buffer.data);
+  // What the writer relies on and tinygltf does not check: every buffer view
+  // in a buffer, every matrix 16 numbers.
+  for (size_t i = 0; i < model.bufferViews.size(); i++) {
+    const int buffer = model.bufferViews[i].buffer;
+    if (buffer < 0 || static_cast<size_t>(buffer) >= model.buffers.size())
+      return Fail(err, INTOMO_ERR_CHARACTER, name,
+                  "buffer view " + std::to_string(i) + " names a buffer " +
+                      std::to_string(buffer) + " that does not exist");
+  }
+  if (document->doc.contains("nodes") && document->doc["nodes"].is_array()) {
+    const json &nodes = document->doc["nodes"];
+    for (size_t i = 0; i < nodes.size(); i++) {
+      if (!nodes[i].is_object() || !nodes[i].contains("matrix")) continue;
+      const json &matrix = nodes[i]["matrix"];
+      bool numbers = matrix.is_array() && matrix.size() == 16;
+      for (size_t k = 0; numbers && k < 16; k++) numbers = matrix[k].is_number();
+      if (!numbers)
+        return Fail(err, INTOMO_ERR_CHARACTER, name,
+                    "node " + std::to_string(i) + " has a matrix that is not 16 numbers");
+    }
+  }
 
   const size_t n = model.nodes.size();
   if (n == 0) return Fail(err, INTOMO_ERR_CHARACTER, name, "it has no nodes, so no arm");
@@ -351,13 +376,24 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
       parent[child] = static_cast<long>(i);
     }
   }
-  for (size_t i = 0; i < n; i++) {  // a cycle: a walk up that never ends
-    long at = parent[i];
-    for (size_t steps = 0; at != -1; steps++) {
-      if (steps > n || static_cast<size_t>(at) == i)
+  // A cycle: a walk up that comes back to a node of the same walk. A node
+  // whose walk reached a root is not walked again, so this is linear in the
+  // nodes (a chain of 100000 nodes walked from each took minutes).
+  {
+    std::vector<char> state(n, 0);  // 0 not seen, 1 on this walk, 2 reaches a root
+    std::vector<size_t> walk;
+    for (size_t i = 0; i < n; i++) {
+      long at = static_cast<long>(i);
+      while (at != -1 && state[at] == 0) {
+        state[at] = 1;
+        walk.push_back(static_cast<size_t>(at));
+        at = parent[at];
+      }
+      if (at != -1 && state[at] == 1)
         return Fail(err, INTOMO_ERR_CHARACTER, name,
-                    "node " + std::to_string(i) + " is its own ancestor");
-      at = parent[at];
+                    "node " + std::to_string(at) + " is its own ancestor");
+      for (size_t k : walk) state[k] = 2;
+      walk.clear();
     }
   }
   std::vector<double> local(16 * n), world(16 * n);
