@@ -211,9 +211,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   memset(&report, 0, sizeof report);
   report.duration_s = DURATION_S;
   report.audio_per_motion_s = 1.0;
-  const intomo_clip_options clip = {fps, "fuzz", INTOMO_RIG_ARM, NULL, &character, NULL};
   for (int f = 0; f < 2; f++) {
     const intomo_gltf_format format = f == 0 ? INTOMO_GLTF_BINARY : INTOMO_GLTF_TEXT;
+    /* The text clip also carries the markers (--markers). */
+    const intomo_clip_options clip = {fps, "fuzz", INTOMO_RIG_ARM, NULL, &character, NULL, f};
     intomo_bytes gltf, bin;
     memset(&gltf, 0xA5, sizeof gltf);
     memset(&bin, 0xA5, sizeof bin);
