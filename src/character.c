@@ -540,6 +540,11 @@ static intomo_status find_arm(intomo_character *c, const intomo_character_option
     if (status == INTOMO_OK && o->arm_bones[2])
       status = node_named(c, o->arm_bones[2], name, &c->hand, err);
     if (status != INTOMO_OK) return status;
+    if (c->upper_arm == c->forearm)
+      return intomo_error_set(err, INTOMO_ERR_CHARACTER,
+                              "%s: --arm-bones names %s as both the upper arm and the forearm: "
+                              "a one-bone arm cannot reach",
+                              name, o->arm_bones[0]);
     if (!is_ancestor(c, c->upper_arm, c->forearm) ||
         (c->hand != NONE && !is_ancestor(c, c->forearm, c->hand)))
       return intomo_error_set(err, INTOMO_ERR_CHARACTER,

@@ -103,6 +103,20 @@ bool InFolder(ReadContext *ctx, const std::string &path, std::string *relative) 
     ctx->refused = "its URI " + *relative + " leaves the file's folder";
     return false;
   }
+  // A symbolic link inside the folder must not lead out of it either.
+  char *folder = realpath(ctx->base_dir.c_str(), nullptr);
+  char *file = realpath(path.c_str(), nullptr);
+  bool inside = true;
+  if (folder && file) {
+    const std::string f = folder, p = file;
+    inside = p.compare(0, f.size(), f) == 0 && (f == "/" || (p.size() > f.size() && p[f.size()] == '/'));
+  }
+  std::free(folder);
+  std::free(file);
+  if (!inside) {
+    ctx->refused = "its URI " + *relative + " leads out of the file's folder (a link)";
+    return false;
+  }
   return true;
 }
 
@@ -310,6 +324,23 @@ intomo_status Read(const unsigned char *bytes, size_t size, const std::string &n
     return Fail(err, INTOMO_ERR_CHARACTER, name,
                 "more than " + std::to_string(kMaxNodes) + " nodes");
 
+  // Every external URI (buffers and images) must stay in the file's folder;
+  // tinygltf would only warn about an image it cannot load, and keep its URI.
+  for (const char *kind : {"buffers", "images"}) {
+    const json &list = document->doc.contains(kind) ? document->doc[kind] : json();
+    if (!list.is_array()) continue;
+    for (const json &item : list) {
+      if (!item.is_object() || !item.contains("uri") || !item["uri"].is_string()) continue;
+      const std::string uri = item["uri"].get<std::string>();
+      if (uri.rfind("data:", 0) == 0) continue;
+      if (!base_dir)
+        return Fail(err, INTOMO_ERR_CHARACTER, name,
+                    "it refers to an external file (" + uri + "), and a file in memory has no folder");
+      if (!SafeRelative(uri))
+        return Fail(err, INTOMO_ERR_CHARACTER, name,
+                    "its URI " + uri + " leaves the file's folder");
+    }
+  }
   ReadContext ctx;
   ctx.base_dir = base_dir ? base_dir : "";
   ctx.name = name;

@@ -63,7 +63,7 @@ character_refused "JSON that is not glTF 2.0" "not glTF 2\.0" "$in/char-gltf1.gl
 character_refused "no skin and no arm" "no right arm found" "$in/char-no-arm.gltf"
 character_refused "a chain of two joints" "no right arm found" "$in/char-two-joints.gltf"
 character_refused "a forearm joint on the upper arm's" "one bone only" "$in/char-zero-bone.gltf"
-character_refused "--arm-bones naming one joint twice" "must be below|one bone" "$in/char-arm.gltf" \
+character_refused "--arm-bones naming one joint twice" "one-bone arm" "$in/char-arm.gltf" \
   --arm-bones UpperArm.R,UpperArm.R
 character_refused "a node that is its own ancestor" "own ancestor" "$in/char-cycle.gltf"
 character_refused "a node with two parents" "two parents" "$in/char-two-parents.gltf"
@@ -73,10 +73,17 @@ character_refused "a chain of 100000 nodes" "no right arm found" "$in/char-chain
 character_refused "a star of 100000 joints" "no right arm found" "$in/char-star.gltf"
 if [ "$SECONDS" -le 60 ]; then ok; else bad "the chain and the star took $SECONDS s (more than 60)"; fi
 character_refused "a buffer URI ../secret.bin" "leaves the file's folder" "$in/char-parent-uri.gltf"
-# (tinygltf looks for FOLDER//etc/passwd first, which is not there: "File not
-# found : /etc/passwd"; either way the file is not read.)
-character_refused "a buffer URI /etc/passwd" "leaves the file's folder|File not found : /etc/passwd" \
-  "$in/char-absolute-uri.gltf"
+character_refused "a buffer URI /etc/passwd" "leaves the file's folder" "$in/char-absolute-uri.gltf"
+# A link inside the folder that leads out of it, and an image beside the
+# folder: refused, not read, not copied into the clip.
+sed 's|"uri": *"[^"]*"|"uri":"link.bin"|' "$in/char-parent-uri.gltf" > "$in/char-link-uri.gltf"
+ln -sf "$work/secret.bin" "$in/link.bin"
+character_refused "a buffer URI through a link out of the folder" "leads out of the file's folder" \
+  "$in/char-link-uri.gltf"
+node -e 'const fs = require("fs"); const j = JSON.parse(fs.readFileSync(process.argv[1]));
+  j.images = [{uri: "../outside.png"}]; fs.writeFileSync(process.argv[2], JSON.stringify(j));' \
+  "$in/char-arm.gltf" "$in/char-image-uri.gltf"
+character_refused "an image URI out of the folder" "leaves the file's folder" "$in/char-image-uri.gltf"
 character_refused "a missing external buffer" "missing\.bin" "$in/char-missing-bin.gltf"
 character_refused "--arm-bones naming no node" "no node is named NoSuchBone" "$in/char-arm.gltf" \
   --arm-bones NoSuchBone,ForeArm.R

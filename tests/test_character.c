@@ -173,7 +173,7 @@ static void test_refusals(void) {
   const char *wrong[3] = {"RightArm", "NoSuchForearm", NULL};
   expect_refused(json, wrong, "no node is named NoSuchForearm");
   const char *one_bone[3] = {"RightArm", "RightArm", NULL};
-  expect_refused(json, one_bone, "must be below");
+  expect_refused(json, one_bone, "one-bone arm");
   /* --arm-bones settles it. */
   const char *chosen[3] = {"RightArm", "RightForeArm", "RightHand"};
   intomo_character c;
