@@ -10,6 +10,7 @@
 #include <time.h>
 
 #include "intomo/intomo.h"
+#include "cli.h"
 
 static const char USAGE[] =
     "usage: intomo fit INPUT -o CLIP.glb|CLIP.gltf [options]\n"
@@ -122,41 +123,7 @@ static const char USAGE[] =
     "reaching for a cup 30 cm ahead. Exit status 0 on success; otherwise 1 and\n"
     "one line on standard error, and no output file is written or changed.\n";
 
-enum { CLI_MAX_VIA = 1000 };
-
-typedef struct cli_options {
-  const char *command;
-  const char *input;
-  const char *output;
-  const char *csv;
-  const char *report;
-  const char *plot;
-  int quiet;
-  int verbose;
-  int json;
-  size_t via_count;
-  int via_given;
-  double via_time_s[CLI_MAX_VIA];
-  intomo_segment_options segment;
-  intomo_decode_options decode;
-  intomo_rig_kind rig;
-  int rig_given;           /* --rig, --shoulder, --upper-arm or --forearm given */
-  int start_given, target_given;
-  const char *character;   /* --character */
-  intomo_character_options character_options;
-  char arm_bones[3][INTOMO_JOINT_NAME_MAX];
-  const char *animation;   /* --animation */
-  int markers;             /* --markers */
-  const intomo_character *loaded; /* the character, once loaded (run_fit) */
-  char animation_name[300];       /* the name the clip's animation gets */
-  intomo_arm arm;
-  intomo_fit_endpoints endpoints;
-  intomo_fit_options fit;
-  intomo_contour_options contour;
-  double fps;
-} cli_options;
-
-static int fail(const char *format, const char *a, const char *b) {
+int cli_fail(const char *format, const char *a, const char *b) {
   fprintf(stderr, "intomo: ");
   fprintf(stderr, format, a, b);
   fputc('\n', stderr);
@@ -244,12 +211,12 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       const size_t name_length = (size_t)(equals - arg);
       if (name_length < sizeof name) snprintf(name, sizeof name, "%.*s", (int)name_length, arg);
       if (name_length >= sizeof name || !is_value_option(name))
-        return fail("%s: not an option that takes a value (see intomo --help)%s", arg, "");
+        return cli_fail("%s: not an option that takes a value (see intomo --help)%s", arg, "");
       arg = name;
       value = equals + 1;
     }
     if (arg[0] != '-' || strcmp(arg, "-") == 0) {
-      if (o->input) return fail("%s: unexpected argument (the input is %s)", arg, o->input);
+      if (o->input) return cli_fail("%s: unexpected argument (the input is %s)", arg, o->input);
       o->input = arg;
       continue;
     }
@@ -279,9 +246,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       o->json = 1;
       takes_value = 0;
     } else if (!is_value_option(arg)) {
-      return fail("%s: unknown option (see intomo --help)%s", arg, "");
+      return cli_fail("%s: unknown option (see intomo --help)%s", arg, "");
     } else if (!value) {
-      return fail("%s needs a value%s", arg, "");
+      return cli_fail("%s needs a value%s", arg, "");
     } else if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
       o->output = value;
     } else if (strcmp(arg, "--csv") == 0) {
@@ -295,14 +262,14 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
         o->segment.segment_count = 0;
       } else if (!parse_number(value, &number) || number != floor(number) || number < 1 ||
                  number > 10000) {
-        return fail("--segments %s: expected auto or a whole number from 1 to 10000%s", value,
+        return cli_fail("--segments %s: expected auto or a whole number from 1 to 10000%s", value,
                     "");
       } else {
         o->segment.segment_count = (int)number;
       }
     } else if (strcmp(arg, "--via") == 0) {
       long n = parse_list(value, o->via_time_s, CLI_MAX_VIA);
-      if (n < 0) return fail("--via %s: expected times in seconds, T1,T2,...%s", value, "");
+      if (n < 0) return cli_fail("--via %s: expected times in seconds, T1,T2,...%s", value, "");
       o->via_count = (size_t)n;
       o->via_given = 1;
     } else if (strcmp(arg, "--knots") == 0) {
@@ -315,7 +282,7 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
         o->fit.knots = INTOMO_KNOTS_COUNT;
         o->fit.knots_per_segment = (int)number;
       } else {
-        return fail("--knots %s: expected auto, none or a whole number from 1 to 1000%s", value,
+        return cli_fail("--knots %s: expected auto, none or a whole number from 1 to 1000%s", value,
                     "");
       }
     } else if (strcmp(arg, "--lead") == 0) {
@@ -325,7 +292,7 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
         o->fit.lead = INTOMO_LEAD_AUTO;
       } else if (n < 1 || leads[0] < 0.0 || leads[0] > 10.0 ||
                  leads[n - 1] < 0.0 || leads[n - 1] > 10.0) {
-        return fail("--lead %s: expected auto, or seconds from 0 to 10 as S or S1,S2%s", value,
+        return cli_fail("--lead %s: expected auto, or seconds from 0 to 10 as S or S1,S2%s", value,
                     "");
       } else {
         o->fit.lead = INTOMO_LEAD_FIXED;
@@ -341,23 +308,23 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
         o->fit.k_mode = INTOMO_K_FIXED;
         o->fit.k_value = number;
       } else {
-        return fail("--k %s: expected area, free or a speed scale > 0 in m/s%s", value, "");
+        return cli_fail("--k %s: expected area, free or a speed scale > 0 in m/s%s", value, "");
       }
     } else if (strcmp(arg, "--rig") == 0) {
       o->rig_given = 1;
       if (strcmp(value, "arm") == 0) o->rig = INTOMO_RIG_ARM;
       else if (strcmp(value, "none") == 0) o->rig = INTOMO_RIG_NONE;
-      else return fail("--rig %s: expected arm or none%s", value, "");
+      else return cli_fail("--rig %s: expected arm or none%s", value, "");
     } else if (strcmp(arg, "--character") == 0) {
       o->character = value;
     } else if (strcmp(arg, "--animation") == 0) {
       if (!*value || strlen(value) >= 256)
-        return fail("--animation %s: expected a name of 1 to 255 bytes%s", value, "");
+        return cli_fail("--animation %s: expected a name of 1 to 255 bytes%s", value, "");
       o->animation = value;
     } else if (strcmp(arg, "--arm") == 0) {
       if (strcmp(value, "right") == 0) o->character_options.side = INTOMO_ARM_RIGHT;
       else if (strcmp(value, "left") == 0) o->character_options.side = INTOMO_ARM_LEFT;
-      else return fail("--arm %s: expected right or left%s", value, "");
+      else return cli_fail("--arm %s: expected right or left%s", value, "");
     } else if (strcmp(arg, "--arm-bones") == 0) {
       const char *cursor = value;
       int count = 0;
@@ -376,54 +343,54 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
         cursor = comma + 1;
       }
       if (cursor || count < 2)
-        return fail("--arm-bones %s: expected UPPER,FOREARM or UPPER,FOREARM,HAND (node names)%s",
+        return cli_fail("--arm-bones %s: expected UPPER,FOREARM or UPPER,FOREARM,HAND (node names)%s",
                     value, "");
     } else if (strcmp(arg, "--shoulder") == 0) {
       o->rig_given = 1;
       if (!parse_vector(value, o->arm.shoulder_m))
-        return fail("--shoulder %s: not three numbers X,Y,Z%s", value, "");
+        return cli_fail("--shoulder %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--start") == 0) {
       o->start_given = 1;
       if (!parse_vector(value, o->endpoints.start_m))
-        return fail("--start %s: not three numbers X,Y,Z%s", value, "");
+        return cli_fail("--start %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--target") == 0) {
       o->target_given = 1;
       if (!parse_vector(value, o->endpoints.target_m))
-        return fail("--target %s: not three numbers X,Y,Z%s", value, "");
+        return cli_fail("--target %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--start-velocity") == 0) {
       if (!parse_vector(value, o->endpoints.start_velocity_m_per_s))
-        return fail("--start-velocity %s: not three numbers X,Y,Z%s", value, "");
+        return cli_fail("--start-velocity %s: not three numbers X,Y,Z%s", value, "");
     } else if (strcmp(arg, "--feature") == 0) {
       if (strcmp(value, "pitch") == 0) o->contour.feature = INTOMO_FEATURE_PITCH;
       else if (strcmp(value, "loudness") == 0) o->contour.feature = INTOMO_FEATURE_LOUDNESS;
-      else return fail("--feature %s: expected pitch or loudness%s", value, "");
+      else return cli_fail("--feature %s: expected pitch or loudness%s", value, "");
     } else if (!parse_number(value, &number)) {
-      return fail("%s %s: not a number", arg, value);
+      return cli_fail("%s %s: not a number", arg, value);
     } else if (strcmp(arg, "--duration") == 0) {
-      if (!(number > 0.0)) return fail("--duration %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--duration %s: must be greater than 0%s", value, "");
       o->fit.duration_s = number;
     } else if (strcmp(arg, "--fps") == 0) {
       if (!(number >= 1.0 && number <= 1000.0))
-        return fail("--fps %s: must be between 1 and 1000%s", value, "");
+        return cli_fail("--fps %s: must be between 1 and 1000%s", value, "");
       o->fps = number;
     } else if (strcmp(arg, "--knot-spacing") == 0) {
       if (!(number >= 0.01 && number <= 60.0))
-        return fail("--knot-spacing %s: must be between 0.01 and 60 seconds%s", value, "");
+        return cli_fail("--knot-spacing %s: must be between 0.01 and 60 seconds%s", value, "");
       o->fit.knot_spacing_s = number;
     } else if (strcmp(arg, "--jerk-weight") == 0) {
-      if (!(number > 0.0)) return fail("--jerk-weight %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--jerk-weight %s: must be greater than 0%s", value, "");
       o->fit.jerk_weight = number;
     } else if (strcmp(arg, "--f0-min") == 0) {
-      if (!(number > 0.0)) return fail("--f0-min %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--f0-min %s: must be greater than 0%s", value, "");
       o->contour.f0_min_hz = number;
     } else if (strcmp(arg, "--f0-max") == 0) {
-      if (!(number > 0.0)) return fail("--f0-max %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--f0-max %s: must be greater than 0%s", value, "");
       o->contour.f0_max_hz = number;
     } else if (strcmp(arg, "--hop") == 0) {
-      if (!(number > 0.0)) return fail("--hop %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--hop %s: must be greater than 0%s", value, "");
       o->contour.hop_s = number;
     } else if (strcmp(arg, "--max-duration") == 0) {
-      if (!(number > 0.0)) return fail("--max-duration %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--max-duration %s: must be greater than 0%s", value, "");
       o->decode.max_duration_s = number;
     } else if (strcmp(arg, "--upper-arm") == 0) {
       o->rig_given = 1;
@@ -432,40 +399,40 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       o->rig_given = 1;
       o->arm.forearm_m = number;
     } else if (strcmp(arg, "--max-gap") == 0) {
-      if (!(number > 0.0)) return fail("--max-gap %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--max-gap %s: must be greater than 0%s", value, "");
       o->contour.max_gap_s = number;
     } else if (strcmp(arg, "--min-prominence") == 0) {
-      if (!(number > 0.0)) return fail("--min-prominence %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--min-prominence %s: must be greater than 0%s", value, "");
       o->segment.min_prominence = number;
     } else if (strcmp(arg, "--min-prominence-fraction") == 0) {
       if (!(number > 0.0 && number <= 1.0))
-        return fail("--min-prominence-fraction %s: must be in (0, 1]%s", value, "");
+        return cli_fail("--min-prominence-fraction %s: must be in (0, 1]%s", value, "");
       o->segment.min_prominence_fraction = number;
     } else if (strcmp(arg, "--min-distance") == 0) {
-      if (!(number > 0.0)) return fail("--min-distance %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--min-distance %s: must be greater than 0%s", value, "");
       o->segment.min_distance_s = number;
     } else if (strcmp(arg, "--min-segment") == 0) {
-      if (!(number > 0.0)) return fail("--min-segment %s: must be greater than 0%s", value, "");
+      if (!(number > 0.0)) return cli_fail("--min-segment %s: must be greater than 0%s", value, "");
       o->segment.min_segment_s = number;
     } else {
-      return fail("%s: unknown option (see intomo --help)%s", arg, "");
+      return cli_fail("%s: unknown option (see intomo --help)%s", arg, "");
     }
     if (takes_value && !equals) i++;
   }
   intomo_error arm_error;
   if (o->rig == INTOMO_RIG_ARM && intomo_arm_check(&o->arm, &arm_error) != INTOMO_OK)
-    return fail("%s (--shoulder, --upper-arm, --forearm)%s", arm_error.message, "");
+    return cli_fail("%s (--shoulder, --upper-arm, --forearm)%s", arm_error.message, "");
   if (o->via_given && o->segment.segment_count > 0)
-    return fail("--via and --segments %s: give one or the other%s", "N", "");
+    return cli_fail("--via and --segments %s: give one or the other%s", "N", "");
   if (o->character && o->rig_given)
-    return fail("--character %s: --rig, --shoulder, --upper-arm and --forearm shape the built-in "
+    return cli_fail("--character %s: --rig, --shoulder, --upper-arm and --forearm shape the built-in "
                 "figure; the character's own arm is used%s", o->character, "");
   if (!o->character && (o->character_options.arm_bones[0] || o->animation || o->markers ||
                         o->character_options.side != INTOMO_ARM_RIGHT))
-    return fail("--arm, --arm-bones, --animation and --markers need --character "
+    return cli_fail("--arm, --arm-bones, --animation and --markers need --character "
                 "HERO.glb|.gltf|.vrm%s%s",
                 "", "");
-  if (!o->input) return fail("%s: no INPUT given (a path, or - for standard input)%s",
+  if (!o->input) return cli_fail("%s: no INPUT given (a path, or - for standard input)%s",
                              o->command, "");
   return 0;
 }
@@ -495,7 +462,7 @@ static int same_path(const char *a, const char *b) {
 
 /* Refuses, before any work, an output that would overwrite the input or that
  * two options name (a .gltf clip also writes the .bin beside it). */
-static int check_outputs(const cli_options *o) {
+int cli_check_outputs(const cli_options *o) {
   char bin_path[4096] = "";
   intomo_gltf_format format;
   intomo_error ignored;
@@ -509,65 +476,70 @@ static int check_outputs(const cli_options *o) {
   const char *names[5] = {"-o", "-o (the .bin beside the .gltf)", "--csv", "--report", "--plot"};
   for (int i = 0; i < 5; i++) {
     if (outputs[i] && same_file(o->input, outputs[i]))
-      return fail("%s: the output would overwrite the input %s", outputs[i], o->input);
+      return cli_fail("%s: the output would overwrite the input %s", outputs[i], o->input);
     for (int j = 0; j < i; j++) {
       if (outputs[j] && outputs[i] && same_path(outputs[i], outputs[j])) {
         char both[96];
         snprintf(both, sizeof both, "%s and %s", names[j], names[i]);
-        return fail("%s: named by both %s; give each output its own file", outputs[i], both);
+        return cli_fail("%s: named by both %s; give each output its own file", outputs[i], both);
       }
     }
   }
   return 0;
 }
 
-typedef struct input_info {
-  double duration_s;
-  double sample_rate_hz;
-  int channel_count;
-  int single_channel; /* -1: the channels' average; else the one channel used */
-  double decode_s, analyse_s; /* wall-clock time of the two stages */
-} input_info;
 
-static double now_s(void) {
+double cli_now_s(void) {
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
   return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-static const char *input_name(const cli_options *o) {
+const char *cli_input_name(const cli_options *o) {
   return strcmp(o->input, "-") == 0 ? "standard input" : o->input;
 }
 
-static int load_contour(const cli_options *o, intomo_contour *contour, input_info *info) {
+/* Analyses decoded audio into *contour, timing it in info. */
+static int analyse_audio(const cli_options *o, const intomo_audio *audio, intomo_contour *contour,
+                         input_info *info) {
   intomo_error err;
-  intomo_audio audio;
-  double started = now_s();
-  if (intomo_audio_decode_file_with(o->input, &o->decode, &audio, &err) != INTOMO_OK)
-    return fail("%s%s", err.message, "");
-  info->decode_s = now_s() - started;
-  started = now_s();
-  info->duration_s = (double)audio.frame_count / audio.sample_rate_hz;
-  info->sample_rate_hz = audio.sample_rate_hz;
-  info->channel_count = audio.channel_count_in_file;
-  info->single_channel = audio.single_channel;
-  intomo_status status =
-      intomo_contour_analyse(&audio, &o->contour, input_name(o), contour, &err);
-  intomo_audio_destroy(&audio);
-  info->analyse_s = now_s() - started;
-  if (status != INTOMO_OK) return fail("%s%s", err.message, "");
+  const double started = cli_now_s();
+  info->duration_s = (double)audio->frame_count / audio->sample_rate_hz;
+  info->sample_rate_hz = audio->sample_rate_hz;
+  info->channel_count = audio->channel_count_in_file;
+  info->single_channel = audio->single_channel;
+  intomo_status status = intomo_contour_analyse(audio, &o->contour, cli_input_name(o), contour, &err);
+  info->analyse_s = cli_now_s() - started;
+  if (status != INTOMO_OK) return cli_fail("%s%s", err.message, "");
   return 0;
+}
+
+static int decode_input(const cli_options *o, intomo_audio *audio, input_info *info) {
+  intomo_error err;
+  const double started = cli_now_s();
+  if (intomo_audio_decode_file_with(o->input, &o->decode, audio, &err) != INTOMO_OK)
+    return cli_fail("%s%s", err.message, "");
+  info->decode_s = cli_now_s() - started;
+  return 0;
+}
+
+static int load_contour(const cli_options *o, intomo_contour *contour, input_info *info) {
+  intomo_audio audio;
+  if (decode_input(o, &audio, info)) return 1;
+  const int rc = analyse_audio(o, &audio, contour, info);
+  intomo_audio_destroy(&audio);
+  return rc;
 }
 
 /* Writes bytes to standard output. */
 static int write_stdout(const intomo_bytes *bytes) {
   if (fwrite(bytes->data, 1, bytes->size, stdout) != bytes->size || fflush(stdout) != 0)
-    return fail("standard output: %s%s", strerror(errno), "");
+    return cli_fail("standard output: %s%s", strerror(errno), "");
   return 0;
 }
 
 static int run_contour(const cli_options *o) {
-  if (check_outputs(o)) return 1;
+  if (cli_check_outputs(o)) return 1;
   intomo_contour contour;
   input_info info;
   if (load_contour(o, &contour, &info)) return 1;
@@ -576,15 +548,15 @@ static int run_contour(const cli_options *o) {
   intomo_output_set outputs = {0};
   int rc = 0;
   if (intomo_export_contour_csv_memory(&contour, &csv, &err) != INTOMO_OK)
-    rc = fail("%s: %s", input_name(o), err.message);
+    rc = cli_fail("%s: %s", cli_input_name(o), err.message);
   if (rc == 0 && o->plot &&
-      (intomo_plot_contour_svg(&contour, input_name(o), &svg, &err) != INTOMO_OK ||
+      (intomo_plot_contour_svg(&contour, cli_input_name(o), &svg, &err) != INTOMO_OK ||
        intomo_output_set_add(&outputs, o->plot, &svg, &err) != INTOMO_OK))
-    rc = fail("%s: %s", o->plot, err.message);
+    rc = cli_fail("%s: %s", o->plot, err.message);
   if (rc == 0 && o->output && intomo_output_set_add(&outputs, o->output, &csv, &err) != INTOMO_OK)
-    rc = fail("%s: %s", o->output, err.message);
+    rc = cli_fail("%s: %s", o->output, err.message);
   if (rc == 0 && intomo_output_set_commit(&outputs, &err) != INTOMO_OK)
-    rc = fail("%s%s", err.message, "");
+    rc = cli_fail("%s%s", err.message, "");
   if (rc == 0 && !o->output) rc = write_stdout(&csv);
   intomo_output_set_destroy(&outputs);
   intomo_bytes_destroy(&csv);
@@ -601,18 +573,18 @@ static int run_segment(const cli_options *o) {
   intomo_segmentation seg;
   if (intomo_segment_find(&contour, &o->segment, &seg, &err) != INTOMO_OK) {
     intomo_contour_destroy(&contour);
-    return fail("%s: %s", input_name(o), err.message);
+    return cli_fail("%s: %s", cli_input_name(o), err.message);
   }
   int rc = 0;
   if (o->json) {
     intomo_bytes json;
-    if (intomo_segmentation_json(&seg, input_name(o), &json, &err) != INTOMO_OK)
-      rc = fail("%s: %s", input_name(o), err.message);
+    if (intomo_segmentation_json(&seg, cli_input_name(o), &json, &err) != INTOMO_OK)
+      rc = cli_fail("%s: %s", cli_input_name(o), err.message);
     else
       rc = write_stdout(&json);
     intomo_bytes_destroy(&json);
   } else {
-    printf("%s: %zu peak%s (prominence >= %.3g), %zu segment%s\n", input_name(o),
+    printf("%s: %zu peak%s (prominence >= %.3g), %zu segment%s\n", cli_input_name(o),
            seg.peak_count, seg.peak_count == 1 ? "" : "s", seg.threshold,
            seg.peak_count > 1 ? seg.peak_count : 1, seg.peak_count > 1 ? "s" : "");
     printf("kind   time_s  height  prominence\n");
@@ -622,7 +594,7 @@ static int run_segment(const cli_options *o) {
       if (i < seg.valley_count)
         printf("valley %6.3f  %6.2f\n", seg.valleys[i].time_s, seg.valleys[i].height);
     }
-    if (fflush(stdout) != 0) rc = fail("standard output: %s%s", strerror(errno), "");
+    if (fflush(stdout) != 0) rc = cli_fail("standard output: %s%s", strerror(errno), "");
   }
   intomo_segmentation_destroy(&seg);
   intomo_contour_destroy(&contour);
@@ -636,7 +608,7 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
                              const input_info *info) {
   intomo_error err;
   intomo_output_set outputs = {0};
-  intomo_clip_options clip = {o->fps, input_name(o), o->rig, &o->arm, o->loaded,
+  intomo_clip_options clip = {o->fps, cli_input_name(o), o->rig, &o->arm, o->loaded,
                               o->animation_name[0] ? o->animation_name : NULL, o->markers};
   intomo_bytes bytes = {0};
   int rc = 0;
@@ -644,26 +616,26 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
       intomo_export_gltf_add(&outputs, o->output, trajectory, &o->endpoints, report, &clip, &err);
   if (clip_status != INTOMO_OK) {
     if (clip_status == INTOMO_ERR_OUT_OF_REACH && o->character)
-      rc = fail("%s: %s; move --start/--target closer to the character's shoulder",
-                input_name(o), err.message);
+      rc = cli_fail("%s: %s; move --start/--target closer to the character's shoulder",
+                cli_input_name(o), err.message);
     else if (clip_status == INTOMO_ERR_OUT_OF_REACH)
-      rc = fail("%s: %s; move --start/--target or --shoulder, lengthen --upper-arm/--forearm, "
-                "or use --rig none", input_name(o), err.message);
+      rc = cli_fail("%s: %s; move --start/--target or --shoulder, lengthen --upper-arm/--forearm, "
+                "or use --rig none", cli_input_name(o), err.message);
     else
-      rc = fail("%s%s", err.message, "");
+      rc = cli_fail("%s%s", err.message, "");
   }
   if (rc == 0 && o->csv &&
       (intomo_export_csv_memory(trajectory, contour, report, o->fps, &bytes, &err) != INTOMO_OK ||
        intomo_output_set_add(&outputs, o->csv, &bytes, &err) != INTOMO_OK))
-    rc = fail("%s: %s", o->csv, err.message);
+    rc = cli_fail("%s: %s", o->csv, err.message);
   if (rc == 0 && o->plot &&
-      (intomo_plot_fit_svg(trajectory, contour, report, seg, input_name(o), &bytes, &err) !=
+      (intomo_plot_fit_svg(trajectory, contour, report, seg, cli_input_name(o), &bytes, &err) !=
            INTOMO_OK ||
        intomo_output_set_add(&outputs, o->plot, &bytes, &err) != INTOMO_OK))
-    rc = fail("%s: %s", o->plot, err.message);
+    rc = cli_fail("%s: %s", o->plot, err.message);
   if (rc == 0 && o->report) {
     intomo_report_context context = {
-        .input_name = input_name(o),
+        .input_name = cli_input_name(o),
         .input_duration_s = info->duration_s,
         .sample_rate_hz = info->sample_rate_hz,
         .channel_count = info->channel_count,
@@ -679,10 +651,10 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
     };
     if (intomo_report_json(report, seg, via, via_count, &context, &bytes, &err) != INTOMO_OK ||
         intomo_output_set_add(&outputs, o->report, &bytes, &err) != INTOMO_OK)
-      rc = fail("%s: %s", o->report, err.message);
+      rc = cli_fail("%s: %s", o->report, err.message);
   }
   if (rc == 0 && intomo_output_set_commit(&outputs, &err) != INTOMO_OK)
-    rc = fail("%s%s", err.message, "");
+    rc = cli_fail("%s%s", err.message, "");
   intomo_bytes_destroy(&bytes);
   intomo_output_set_destroy(&outputs);
   return rc;
@@ -735,7 +707,7 @@ static void print_channel_note(const input_info *info) {
 static void print_summary(const cli_options *o, const intomo_contour *contour,
                           const intomo_fit_report *r, const double *via, size_t via_count,
                           const input_info *info) {
-  printf("%s: %zu segment%s, %.2f s motion, R^2 %.3f, peak speed %.3f m/s\n", input_name(o),
+  printf("%s: %zu segment%s, %.2f s motion, R^2 %.3f, peak speed %.3f m/s\n", cli_input_name(o),
          r->segment_count, r->segment_count == 1 ? "" : "s", r->duration_s, r->r_squared,
          r->peak_speed_m_per_s);
   if (via_count) {
@@ -768,15 +740,15 @@ static int names_vrm(const char *path) {
 
 /* Loads --character into *character and makes it the clip's body: the
  * default reach becomes the character's unless --start/--target were given. */
-static int load_character(cli_options *o, intomo_character *character) {
+int cli_load_character(cli_options *o, intomo_character *character) {
   intomo_error err;
   if (intomo_character_load(o->character, &o->character_options, character, &err) != INTOMO_OK)
-    return fail("%s%s", err.message, "");
+    return cli_fail("%s%s", err.message, "");
   const int vrm = character->format == INTOMO_CHARACTER_VRM0 ||
                   character->format == INTOMO_CHARACTER_VRM1;
   if (names_vrm(o->output) && !vrm) {
     intomo_character_destroy(character);
-    return fail("%s: a .vrm clip needs a VRM character (%s is plain glTF); write .glb or .gltf",
+    return cli_fail("%s: a .vrm clip needs a VRM character (%s is plain glTF); write .glb or .gltf",
                 o->output, o->character);
   }
   intomo_fit_endpoints reach;
@@ -791,69 +763,91 @@ static int load_character(cli_options *o, intomo_character *character) {
   return 0;
 }
 
-static int run_fit(cli_options *o) {
-  if (!o->output)
-    return fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s", o->input, "");
-  intomo_gltf_format format;
+int cli_fit_audio(const cli_options *o, const intomo_audio *audio, input_info *info,
+                  cli_fit_result *result) {
+  const double audio_ready_s = cli_now_s();
   intomo_error err;
-  if (intomo_clip_format_for_path(o->output, &format, &err) != INTOMO_OK)
-    return fail("%s%s", err.message, "");
-  if (!o->character && names_vrm(o->output))
-    return fail("%s: a .vrm clip needs a VRM character (--character HERO.vrm)%s", o->output, "");
-  if (check_outputs(o)) return 1;
-  intomo_character character = {0};
-  if (o->character && load_character(o, &character)) return 1;
   intomo_contour contour;
-  input_info info;
-  if (load_contour(o, &contour, &info)) {
-    intomo_character_destroy(&character);
-    return 1;
-  }
+  if (analyse_audio(o, audio, &contour, info)) return 1;
   intomo_segmentation seg = {0};
   const double *via = o->via_time_s;
   size_t via_count = o->via_count;
   double *found = NULL;
   int rc = 0;
-  double started = now_s();
+  double started = cli_now_s();
   if (!o->via_given) {
     if (intomo_segment_find(&contour, &o->segment, &seg, &err) != INTOMO_OK) {
       intomo_contour_destroy(&contour);
-      intomo_character_destroy(&character);
-      return fail("%s: %s", input_name(o), err.message);
+      return cli_fail("%s: %s", cli_input_name(o), err.message);
     }
     found = malloc((seg.valley_count + 1) * sizeof(double));
     if (!found) {
-      rc = fail("%s: out of memory%s", input_name(o), "");
+      rc = cli_fail("%s: out of memory%s", cli_input_name(o), "");
     } else {
       intomo_segment_via_times(&seg, &contour, intomo_fit_time_scale(&contour, &o->fit), found);
       via = found;
       via_count = seg.valley_count;
     }
   }
-  const double segment_s = now_s() - started;
-  started = now_s();
+  const double segment_s = cli_now_s() - started;
+  started = cli_now_s();
   intomo_trajectory trajectory = {0};
   intomo_fit_report report = {0};
   if (rc == 0 && intomo_fit(&contour, &o->endpoints, via, via_count, &o->fit, &trajectory,
                             &report, &err) != INTOMO_OK)
-    rc = fail("%s: %s", input_name(o), err.message);
-  const double fit_s = now_s() - started;
-  started = now_s();
+    rc = cli_fail("%s: %s", cli_input_name(o), err.message);
+  const double fit_s = cli_now_s() - started;
+  started = cli_now_s();
   if (rc == 0)
     rc = write_fit_outputs(o, &contour, o->via_given ? NULL : &seg, via, via_count, &trajectory,
-                           &report, &info);
-  const double export_s = now_s() - started;
-  if (rc == 0 && !o->quiet) print_summary(o, &contour, &report, via, via_count, &info);
+                           &report, info);
+  const double export_s = cli_now_s() - started;
+  if (rc == 0 && result) {
+    result->r_squared = report.r_squared;
+    result->segment_count = report.segment_count;
+    result->duration_s = report.duration_s;
+    result->peak_count = report.segment_count < CLI_MAX_PEAKS ? report.segment_count : CLI_MAX_PEAKS;
+    for (size_t i = 0; i < result->peak_count; i++)
+      result->peak_time_s[i] = report.segments[i].peak_target_time_s;
+    result->seconds_after_audio = cli_now_s() - audio_ready_s;
+  }
+  if (rc == 0 && !o->quiet) print_summary(o, &contour, &report, via, via_count, info);
   if (rc == 0 && o->verbose && !o->quiet)
     printf("stages: decode %.1f ms, analyse %.1f ms, segment %.1f ms, fit %.1f ms (Ceres %.1f ms, "
            "%d iterations), export %.1f ms\n",
-           1e3 * info.decode_s, 1e3 * info.analyse_s, 1e3 * segment_s, 1e3 * fit_s,
+           1e3 * info->decode_s, 1e3 * info->analyse_s, 1e3 * segment_s, 1e3 * fit_s,
            1e3 * report.solve_time_s, report.iterations, 1e3 * export_s);
   free(found);
   intomo_fit_report_destroy(&report);
   intomo_trajectory_destroy(&trajectory);
   intomo_segmentation_destroy(&seg);
   intomo_contour_destroy(&contour);
+  return rc;
+}
+
+/* Checks what a clip's path and options say before any work. */
+static int check_clip_output(const cli_options *o) {
+  intomo_gltf_format format;
+  intomo_error err;
+  if (intomo_clip_format_for_path(o->output, &format, &err) != INTOMO_OK)
+    return cli_fail("%s%s", err.message, "");
+  if (!o->character && names_vrm(o->output))
+    return cli_fail("%s: a .vrm clip needs a VRM character (--character HERO.vrm)%s", o->output,
+                    "");
+  return 0;
+}
+
+static int run_fit(cli_options *o) {
+  if (!o->output)
+    return cli_fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s", o->input, "");
+  if (check_clip_output(o) || cli_check_outputs(o)) return 1;
+  intomo_character character = {0};
+  if (o->character && cli_load_character(o, &character)) return 1;
+  intomo_audio audio;
+  input_info info = {0};
+  int rc = decode_input(o, &audio, &info);
+  if (rc == 0) rc = cli_fit_audio(o, &audio, &info, NULL);
+  intomo_audio_destroy(&audio);
   intomo_character_destroy(&character);
   return rc;
 }
@@ -880,7 +874,7 @@ int main(int argc, char **argv) {
   }
   if (strcmp(argv[1], "fit") != 0 && strcmp(argv[1], "contour") != 0 &&
       strcmp(argv[1], "segment") != 0)
-    return fail("%s: unknown command (expected fit, contour or segment; see intomo --help)%s",
+    return cli_fail("%s: unknown command (expected fit, contour or segment; see intomo --help)%s",
                 argv[1], "");
   cli_options options;
   if (parse_arguments(argc, argv, &options)) return 1;

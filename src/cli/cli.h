@@ -1,0 +1,83 @@
+/* intomo's command line: what main.c and record.c share. */
+#ifndef INTOMO_CLI_H
+#define INTOMO_CLI_H
+
+#include <stddef.h>
+
+#include "intomo/intomo.h"
+
+enum { CLI_MAX_VIA = 1000, CLI_MAX_PEAKS = 64 };
+
+typedef struct cli_options {
+  const char *command;
+  const char *input;
+  const char *output;
+  const char *csv;
+  const char *report;
+  const char *plot;
+  int quiet;
+  int verbose;
+  int json;
+  size_t via_count;
+  int via_given;
+  double via_time_s[CLI_MAX_VIA];
+  intomo_segment_options segment;
+  intomo_decode_options decode;
+  intomo_rig_kind rig;
+  int rig_given;           /* --rig, --shoulder, --upper-arm or --forearm given */
+  int start_given, target_given;
+  const char *character;   /* --character */
+  intomo_character_options character_options;
+  char arm_bones[3][INTOMO_JOINT_NAME_MAX];
+  const char *animation;   /* --animation */
+  int markers;             /* --markers */
+  const intomo_character *loaded; /* the character, once loaded (run_fit) */
+  char animation_name[300];       /* the name the clip's animation gets */
+  intomo_arm arm;
+  intomo_fit_endpoints endpoints;
+  intomo_fit_options fit;
+  intomo_contour_options contour;
+  double fps;
+} cli_options;
+
+
+/* What the decode and analysis of one input measured. */
+typedef struct input_info {
+  double duration_s;
+  double sample_rate_hz;
+  int channel_count;
+  int single_channel; /* -1: the channels' average; else the one channel used */
+  double decode_s, analyse_s; /* wall-clock time of the two stages */
+} input_info;
+
+/* What one fit gave, for the summary of a take against the one before. */
+typedef struct cli_fit_result {
+  double r_squared;
+  size_t segment_count;
+  double duration_s;          /* motion duration */
+  size_t peak_count;          /* <= CLI_MAX_PEAKS of the segments' peaks */
+  double peak_time_s[CLI_MAX_PEAKS];     /* each segment's peak of k P, motion time */
+  double seconds_after_audio; /* wall-clock time from the audio in memory to
+                                 the outputs on disk */
+} cli_fit_result;
+
+/* Prints "intomo: " + format (with a and b) on standard error; returns 1. */
+int cli_fail(const char *format, const char *a, const char *b);
+/* Monotonic wall-clock seconds. */
+double cli_now_s(void);
+/* The input's name for messages ("standard input" for -). */
+const char *cli_input_name(const cli_options *o);
+/* Refuses, before any work, an output that would overwrite the input or that
+ * two options name. 0 when all is well, else 1 after the message. */
+int cli_check_outputs(const cli_options *o);
+/* Loads --character and makes it the clip's body (see main.c). */
+int cli_load_character(cli_options *o, intomo_character *character);
+/* Analyses audio (named o->input), segments, fits and writes every output
+ * o names, then prints the summary unless -q; result may be NULL. 0 on
+ * success, else 1 after a one-line message; no output is written then. */
+int cli_fit_audio(const cli_options *o, const intomo_audio *audio, input_info *info,
+                  cli_fit_result *result);
+/* intomo record (record.c). */
+int cli_run_record(cli_options *o);
+
+#endif
