@@ -20,6 +20,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile>=1.2)
 pkg_check_modules(KISSFFT REQUIRED IMPORTED_TARGET kissfft-float)
+pkg_check_modules(PORTAUDIO REQUIRED IMPORTED_TARGET portaudio-2.0>=19)
 
 # Warnings and sanitizers are attached to targets, not set globally.
 add_library(intomo_warnings INTERFACE)
@@ -35,6 +36,7 @@ endif()
 add_library(intomo STATIC
   src/status.c
   src/decode.c
+  src/capture.c
   src/contour.c
   src/pitch.c
   src/segment.c
@@ -56,10 +58,10 @@ target_include_directories(intomo PUBLIC
 target_compile_definitions(intomo PRIVATE INTOMO_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(intomo
   PRIVATE $<BUILD_INTERFACE:intomo_warnings> Ceres::ceres TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
-          PkgConfig::KISSFFT PkgConfig::SNDFILE m)
+          PkgConfig::KISSFFT PkgConfig::SNDFILE PkgConfig::PORTAUDIO m)
 set_target_properties(intomo PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_executable(intomo_cli src/cli/main.c)
+add_executable(intomo_cli src/cli/main.c src/cli/record.c)
 target_link_libraries(intomo_cli PRIVATE intomo intomo_warnings m)
 set_target_properties(intomo_cli PROPERTIES OUTPUT_NAME intomo
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -57,6 +57,7 @@ bench: build
 	@bash scripts/install-deps --bench
 	$(BUILD_DIR)/bench_fit_scaling 7
 	bash bench/pipeline.sh $(BUILD_DIR) $(BUILD_DIR)/bench-out
+	bash bench/record_latency.sh $(BUILD_DIR) $(BUILD_DIR)/bench-out/record 15
 
 # Regenerates the sample voices (scripts/make-samples) and the gallery of their
 # clips, plots and reports (scripts/make-gallery).

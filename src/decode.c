@@ -1,5 +1,6 @@
 /* intomo — stage 1: decode audio into mono samples with libsndfile. */
 #include "intomo/decode.h"
+#include "intomo/export.h"
 
 #include <errno.h>
 #include <math.h>
@@ -366,4 +367,95 @@ intomo_status intomo_audio_decode_file_with(const char *path,
   sf_close(file);
   if (status != INTOMO_OK) intomo_audio_destroy(out);
   return status;
+}
+
+/* A growing buffer that sf_open_virtual writes into. */
+typedef struct memory_sink {
+  unsigned char *bytes;
+  sf_count_t size, capacity, position;
+  int failed;
+} memory_sink;
+
+static sf_count_t sink_get_length(void *user) { return ((memory_sink *)user)->size; }
+
+static sf_count_t sink_seek(sf_count_t offset, int whence, void *user) {
+  memory_sink *m = user;
+  const sf_count_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? m->position : m->size;
+  const sf_count_t target = base + offset;
+  if (target < 0 || target > m->size) return -1;
+  m->position = target;
+  return m->position;
+}
+
+static sf_count_t sink_read(void *ptr, sf_count_t count, void *user) {
+  memory_sink *m = user;
+  const sf_count_t left = m->size - m->position;
+  if (count > left) count = left;
+  if (count <= 0) return 0;
+  memcpy(ptr, m->bytes + m->position, (size_t)count);
+  m->position += count;
+  return count;
+}
+
+static sf_count_t sink_write(const void *ptr, sf_count_t count, void *user) {
+  memory_sink *m = user;
+  if (count <= 0) return 0;
+  const sf_count_t end = m->position + count;
+  if (end > m->capacity) {
+    sf_count_t capacity = m->capacity ? m->capacity : 65536;
+    while (capacity < end) capacity *= 2;
+    unsigned char *grown = realloc(m->bytes, (size_t)capacity);
+    if (!grown) {
+      m->failed = 1;
+      return 0;
+    }
+    m->bytes = grown;
+    m->capacity = capacity;
+  }
+  memcpy(m->bytes + m->position, ptr, (size_t)count);
+  m->position = end;
+  if (end > m->size) m->size = end;
+  return count;
+}
+
+static sf_count_t sink_tell(void *user) { return ((memory_sink *)user)->position; }
+
+intomo_status intomo_audio_encode_memory(const int16_t *samples, size_t frame_count,
+                                         double rate_hz, intomo_audio_encoding encoding,
+                                         intomo_bytes *out, intomo_error *err) {
+  if (out) *out = (intomo_bytes){0};
+  if (!out || (!samples && frame_count > 0))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "encode: no samples or no output");
+  if (!(rate_hz >= 8000.0 && rate_hz <= DECODE_MAX_RATE_HZ) || rate_hz != floor(rate_hz))
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "encode: sample rate %g Hz is not a whole number from 8000 to 192000",
+                            rate_hz);
+  SF_INFO info = {0};
+  info.samplerate = (int)rate_hz;
+  info.channels = 1;
+  info.format = encoding == INTOMO_ENCODING_FLAC         ? SF_FORMAT_FLAC | SF_FORMAT_PCM_16
+                : encoding == INTOMO_ENCODING_OGG_VORBIS ? SF_FORMAT_OGG | SF_FORMAT_VORBIS
+                                                         : SF_FORMAT_WAV | SF_FORMAT_PCM_16;
+  memory_sink sink = {0};
+  SF_VIRTUAL_IO io = {sink_get_length, sink_seek, sink_read, sink_write, sink_tell};
+  SNDFILE *file = sf_open_virtual(&io, SFM_WRITE, &info, &sink);
+  if (!file) {
+    free(sink.bytes);
+    return intomo_error_set(err, INTOMO_ERR_INTERNAL, "encode: libsndfile cannot write it: %s",
+                            sf_strerror(NULL));
+  }
+  if (encoding == INTOMO_ENCODING_OGG_VORBIS) {
+    double quality = 0.4; /* libsndfile's 0..1 scale: about 64 kbit/s for a voice */
+    sf_command(file, SFC_SET_VBR_ENCODING_QUALITY, &quality, sizeof quality);
+  }
+  const sf_count_t written = sf_write_short(file, samples, (sf_count_t)frame_count);
+  const int close_status = sf_close(file);
+  if (written != (sf_count_t)frame_count || close_status != 0 || sink.failed) {
+    free(sink.bytes);
+    return intomo_error_set(err, sink.failed ? INTOMO_ERR_NO_MEMORY : INTOMO_ERR_INTERNAL,
+                            "encode: writing %zu samples failed", frame_count);
+  }
+  out->data = sink.bytes;
+  out->size = (size_t)sink.size;
+  return INTOMO_OK;
 }

@@ -1,5 +1,5 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS status decode contour segment trajectory fit rig export plot report character)
+set(INTOMO_UNIT_TESTS status decode capture contour segment trajectory fit rig export plot report character)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
   target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)
@@ -43,6 +43,13 @@ set_tests_properties(blender PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 add_test(NAME character_viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/character_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(character_viewer PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# intomo record through ALSA's file plugin (capture devices made of raw
+# audio in a temporary HOME): the kept take, its fit, Ctrl-C, and the
+# interactive loop driven in tmux.
+add_test(NAME record COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/record_test.sh
+  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(record PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The README's and docs' commands run as shown; docs/cli.md quotes --help.
 add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh

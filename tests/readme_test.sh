@@ -19,6 +19,15 @@ ln -s "$(readlink -f "$cli")" "$work/build/intomo"
 ln -s "$src/samples" "$work/samples"
 ln -s "$src/tests" "$work/tests"
 cp "$src/samples/two-accents.wav" "$work/take.wav"
+# The microphone of the `intomo record` examples: ALSA's file plugin plays a
+# sample as the default input and as a "USB" one, in a HOME of the test's own.
+export HOME=$work/home
+mkdir -p "$HOME"
+sox "$src/samples/two-accents.wav" -r 44100 -b 16 -e signed -c 1 -t raw "$work/mic.raw" pad 0.3 2
+cat >"$HOME/.asoundrc" <<EOF
+pcm.!default { type file; slave.pcm "null"; file "/dev/null"; infile "$work/mic.raw"; format "raw"; }
+pcm.USB_microphone { type file; slave.pcm "null"; file "/dev/null"; infile "$work/mic.raw"; format "raw"; }
+EOF
 
 # 1. docs/cli.md quotes the help word for word.
 awk '/^```$/ { if (inside) exit; inside = 1; next } inside' "$src/docs/cli.md" > "$work/help.md"
@@ -56,7 +65,7 @@ for doc in "$src/README.md" "$src"/docs/*.md; do
   awk '/^```sh/ { inside = 1; next } /^```/ { inside = 0; next }
        inside && /^build\/intomo / { sub(/[ \t]+#.*$/, ""); print }' "$doc" > "$work/sh"
   while IFS= read -r line; do
-    if (cd "$work" && bash -c "$line") > "$work/actual" 2>&1; then ok
+    if (cd "$work" && bash -c "$line" </dev/null) > "$work/actual" 2>&1; then ok
     else bad "$(basename "$doc"): '$line' failed: $(cat "$work/actual")"; fi
   done < "$work/sh"
 done

@@ -3,6 +3,7 @@
 #define INTOMO_DECODE_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "intomo/status.h"
 
@@ -53,6 +54,22 @@ intomo_status intomo_audio_decode_file_with(const char *path,
 intomo_status intomo_audio_decode_memory(const void *bytes, size_t byte_count,
                                          const char *name, intomo_audio *out,
                                          intomo_error *err);
+
+struct intomo_bytes; /* export.h */
+
+/* How intomo_audio_encode_memory writes audio. */
+typedef enum intomo_audio_encoding {
+  INTOMO_ENCODING_WAV_PCM16 = 0, /* WAV, 16-bit PCM: the samples exactly */
+  INTOMO_ENCODING_FLAC,          /* FLAC, 16-bit: lossless, about half the size */
+  INTOMO_ENCODING_OGG_VORBIS     /* Ogg Vorbis: lossy, a tenth of the size */
+} intomo_audio_encoding;
+
+/* Encodes frame_count mono 16-bit samples at rate_hz (8 kHz .. 192 kHz) into
+ * a file in memory; *out owns the bytes (intomo_bytes_destroy). Decoding a
+ * WAV or FLAC so written gives samples[i] / 32768 again, exactly. */
+intomo_status intomo_audio_encode_memory(const int16_t *samples, size_t frame_count,
+                                         double rate_hz, intomo_audio_encoding encoding,
+                                         struct intomo_bytes *out, intomo_error *err);
 
 /* Frees what *audio owns and zeroes it. NULL and zeroed structs are fine. */
 void intomo_audio_destroy(intomo_audio *audio);

@@ -38,6 +38,13 @@ typedef struct cli_options {
   intomo_fit_options fit;
   intomo_contour_options contour;
   double fps;
+  /* record */
+  const char *device;      /* --device NAME|INDEX */
+  int list_devices;        /* --list-devices */
+  double take_max_s;       /* --seconds: the longest take (default 60) */
+  double rate_hz;          /* --rate (default 44100) */
+  double stop_silence_s;   /* --stop-silence (default 1.5; 0 never) */
+  int stop_silence_given;
 } cli_options;
 
 
@@ -77,6 +84,8 @@ int cli_load_character(cli_options *o, intomo_character *character);
  * success, else 1 after a one-line message; no output is written then. */
 int cli_fit_audio(const cli_options *o, const intomo_audio *audio, input_info *info,
                   cli_fit_result *result);
+/* Refuses a clip path of the wrong kind, or .vrm without a VRM character. */
+int cli_check_clip_output(const cli_options *o);
 /* intomo record (record.c). */
 int cli_run_record(cli_options *o);
 

@@ -1,6 +1,7 @@
 /* intomo — the command-line front end over the public C API. */
 #define _XOPEN_SOURCE 700
 #include <errno.h>
+#include <signal.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,6 +15,7 @@
 
 static const char USAGE[] =
     "usage: intomo fit INPUT -o CLIP.glb|CLIP.gltf [options]\n"
+    "       intomo record -o CLIP.glb|CLIP.gltf [record options] [fit options]\n"
     "       intomo contour INPUT [-o CONTOUR.csv] [--plot CONTOUR.svg] [analysis options]\n"
     "       intomo segment INPUT [--json] [analysis and segment options]\n"
     "       intomo --help | --version\n"
@@ -82,6 +84,24 @@ static const char USAGE[] =
     "  -v, --verbose          also print the knots, the leads, the motion's\n"
     "                         dimensionless jerk, how long each stage took, and\n"
     "                         Ceres's reports on standard error\n"
+    "\n"
+    "record options (record also takes every fit option but INPUT):\n"
+    "  --device NAME|INDEX    the audio input: an index or name from --list-devices,\n"
+    "                         or a part of one name (default: the system's default)\n"
+    "  --list-devices         list the inputs that can record, and exit\n"
+    "  --seconds S            the longest take, seconds (default 60)\n"
+    "  --rate HZ              the sample rate to record at (default 44100)\n"
+    "  --stop-silence S       end a take after S seconds of silence once voice was\n"
+    "                         heard (default 1.0; 0: never)\n"
+    "record records a take, trims the silence around the voice, fits it and\n"
+    "prints the summary. Every take is kept: CLIP.wav beside CLIP.glb (and the\n"
+    "--csv, --report and --plot files), the next take as CLIP-2.wav,\n"
+    "CLIP-2.glb, ... never overwriting a file that exists. At a terminal it\n"
+    "shows a level meter; a take ends at Enter, at --seconds or at the\n"
+    "silence; then Enter keeps it and quits, r records another (compared with\n"
+    "the one before), q quits. Without a terminal it records one take. Ctrl-C\n"
+    "ends a take as Enter does; one more while it is fitted stops at once\n"
+    "(exit 130), the take's audio kept.\n"
     "\n"
     "analysis options (fit and contour):\n"
     "  --feature pitch|loudness  what drives the speed (default pitch: semitones\n"
@@ -187,7 +207,8 @@ static int is_value_option(const char *arg) {
       "--f0-max", "--hop", "--max-gap", "--segments", "--rig", "--shoulder", "--upper-arm",
       "--forearm", "--max-duration", "--via", "--k", "--min-prominence",
       "--min-prominence-fraction", "--min-distance", "--min-segment", "--knots",
-      "--knot-spacing", "--lead", "--character", "--arm", "--arm-bones", "--animation"};
+      "--knot-spacing", "--lead", "--character", "--arm", "--arm-bones", "--animation",
+      "--device", "--seconds", "--rate", "--stop-silence"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(arg, names[i]) == 0) return 1;
   return 0;
@@ -244,6 +265,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       takes_value = 0;
     } else if (strcmp(arg, "--json") == 0) {
       o->json = 1;
+      takes_value = 0;
+    } else if (strcmp(arg, "--list-devices") == 0) {
+      o->list_devices = 1;
       takes_value = 0;
     } else if (!is_value_option(arg)) {
       return cli_fail("%s: unknown option (see intomo --help)%s", arg, "");
@@ -317,6 +341,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       else return cli_fail("--rig %s: expected arm or none%s", value, "");
     } else if (strcmp(arg, "--character") == 0) {
       o->character = value;
+    } else if (strcmp(arg, "--device") == 0) {
+      if (!*value) return cli_fail("--device: expected a device name or index (see --list-devices)%s%s", "", "");
+      o->device = value;
     } else if (strcmp(arg, "--animation") == 0) {
       if (!*value || strlen(value) >= 256)
         return cli_fail("--animation %s: expected a name of 1 to 255 bytes%s", value, "");
@@ -373,6 +400,20 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       if (!(number >= 1.0 && number <= 1000.0))
         return cli_fail("--fps %s: must be between 1 and 1000%s", value, "");
       o->fps = number;
+    } else if (strcmp(arg, "--seconds") == 0) {
+      if (!(number > 0.0 && number <= 600.0))
+        return cli_fail("--seconds %s: must be more than 0 and at most 600%s", value, "");
+      o->take_max_s = number;
+    } else if (strcmp(arg, "--rate") == 0) {
+      if (!(number >= 8000.0 && number <= 192000.0) || number != floor(number))
+        return cli_fail("--rate %s: expected a whole number of hertz from 8000 to 192000%s", value,
+                        "");
+      o->rate_hz = number;
+    } else if (strcmp(arg, "--stop-silence") == 0) {
+      if (!(number >= 0.0 && number <= 600.0))
+        return cli_fail("--stop-silence %s: must be from 0 (never) to 600 seconds%s", value, "");
+      o->stop_silence_s = number;
+      o->stop_silence_given = 1;
     } else if (strcmp(arg, "--knot-spacing") == 0) {
       if (!(number >= 0.01 && number <= 60.0))
         return cli_fail("--knot-spacing %s: must be between 0.01 and 60 seconds%s", value, "");
@@ -432,8 +473,16 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
     return cli_fail("--arm, --arm-bones, --animation and --markers need --character "
                 "HERO.glb|.gltf|.vrm%s%s",
                 "", "");
-  if (!o->input) return cli_fail("%s: no INPUT given (a path, or - for standard input)%s",
-                             o->command, "");
+  const int record = strcmp(o->command, "record") == 0;
+  if (!record && (o->device || o->list_devices || o->take_max_s > 0.0 || o->rate_hz > 0.0 ||
+                  o->stop_silence_given))
+    return cli_fail("--device, --list-devices, --seconds, --rate and --stop-silence are for "
+                    "intomo record, not %s%s", o->command, "");
+  if (record && o->input)
+    return cli_fail("record %s: record takes no INPUT; it records from --device (see intomo "
+                    "--help)%s", o->input, "");
+  if (!record && !o->input)
+    return cli_fail("%s: no INPUT given (a path, or - for standard input)%s", o->command, "");
   return 0;
 }
 
@@ -531,6 +580,19 @@ static int load_contour(const cli_options *o, intomo_contour *contour, input_inf
   return rc;
 }
 
+/* Commits the output set with Ctrl-C held back until every file is in
+ * place: an interrupt never leaves a temporary file or half a set. */
+static intomo_status commit_outputs(const intomo_output_set *outputs, intomo_error *err) {
+  sigset_t interrupt, previous;
+  sigemptyset(&interrupt);
+  sigaddset(&interrupt, SIGINT);
+  sigaddset(&interrupt, SIGTERM);
+  sigprocmask(SIG_BLOCK, &interrupt, &previous);
+  const intomo_status status = intomo_output_set_commit(outputs, err);
+  sigprocmask(SIG_SETMASK, &previous, NULL);
+  return status;
+}
+
 /* Writes bytes to standard output. */
 static int write_stdout(const intomo_bytes *bytes) {
   if (fwrite(bytes->data, 1, bytes->size, stdout) != bytes->size || fflush(stdout) != 0)
@@ -555,7 +617,7 @@ static int run_contour(const cli_options *o) {
     rc = cli_fail("%s: %s", o->plot, err.message);
   if (rc == 0 && o->output && intomo_output_set_add(&outputs, o->output, &csv, &err) != INTOMO_OK)
     rc = cli_fail("%s: %s", o->output, err.message);
-  if (rc == 0 && intomo_output_set_commit(&outputs, &err) != INTOMO_OK)
+  if (rc == 0 && commit_outputs(&outputs, &err) != INTOMO_OK)
     rc = cli_fail("%s%s", err.message, "");
   if (rc == 0 && !o->output) rc = write_stdout(&csv);
   intomo_output_set_destroy(&outputs);
@@ -653,7 +715,7 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
         intomo_output_set_add(&outputs, o->report, &bytes, &err) != INTOMO_OK)
       rc = cli_fail("%s: %s", o->report, err.message);
   }
-  if (rc == 0 && intomo_output_set_commit(&outputs, &err) != INTOMO_OK)
+  if (rc == 0 && commit_outputs(&outputs, &err) != INTOMO_OK)
     rc = cli_fail("%s%s", err.message, "");
   intomo_bytes_destroy(&bytes);
   intomo_output_set_destroy(&outputs);
@@ -826,7 +888,7 @@ int cli_fit_audio(const cli_options *o, const intomo_audio *audio, input_info *i
 }
 
 /* Checks what a clip's path and options say before any work. */
-static int check_clip_output(const cli_options *o) {
+int cli_check_clip_output(const cli_options *o) {
   intomo_gltf_format format;
   intomo_error err;
   if (intomo_clip_format_for_path(o->output, &format, &err) != INTOMO_OK)
@@ -840,7 +902,7 @@ static int check_clip_output(const cli_options *o) {
 static int run_fit(cli_options *o) {
   if (!o->output)
     return cli_fail("fit %s: no clip named: add -o CLIP.glb or -o CLIP.gltf%s", o->input, "");
-  if (check_clip_output(o) || cli_check_outputs(o)) return 1;
+  if (cli_check_clip_output(o) || cli_check_outputs(o)) return 1;
   intomo_character character = {0};
   if (o->character && cli_load_character(o, &character)) return 1;
   intomo_audio audio;
@@ -873,12 +935,13 @@ int main(int argc, char **argv) {
     }
   }
   if (strcmp(argv[1], "fit") != 0 && strcmp(argv[1], "contour") != 0 &&
-      strcmp(argv[1], "segment") != 0)
-    return cli_fail("%s: unknown command (expected fit, contour or segment; see intomo --help)%s",
-                argv[1], "");
+      strcmp(argv[1], "segment") != 0 && strcmp(argv[1], "record") != 0)
+    return cli_fail("%s: unknown command (expected fit, record, contour or segment; see intomo "
+                    "--help)%s", argv[1], "");
   cli_options options;
   if (parse_arguments(argc, argv, &options)) return 1;
   if (strcmp(options.command, "fit") == 0) return run_fit(&options);
+  if (strcmp(options.command, "record") == 0) return cli_run_record(&options);
   if (strcmp(options.command, "segment") == 0) return run_segment(&options);
   return run_contour(&options);
 }
