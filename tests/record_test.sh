@@ -143,6 +143,20 @@ check "a second run writes the next numbered set (clip-2.glb, clip-2.wav, clip-2
 check "and leaves take 1 as it was" \
   '[ "$(cat "$tmp/one/clip.glb" "$tmp/one/clip.wav" "$tmp/one/clip.csv" | sha256sum)" = "$sum_before" ]'
 
+# A .gltf take set includes its .bin; a character's clip is that character.
+mkdir -p "$tmp/gltf"
+timeout 60 "$cli" record --device voice -o "$tmp/gltf/c.gltf" -q </dev/null 2>/dev/null
+timeout 60 "$cli" record --device voice -o "$tmp/gltf/c.gltf" -q </dev/null 2>/dev/null
+check ".gltf takes: c.gltf + c.bin + c.wav, then c-2.gltf + c-2.bin + c-2.wav" \
+  '[ "$(ls "$tmp/gltf" | tr "\n" " ")" = "c-2.bin c-2.gltf c-2.wav c.bin c.gltf c.wav " ] && grep -q "\"c-2.bin\"" "$tmp/gltf/c-2.gltf"'
+character=$src/tests/data/characters/RiggedFigure.glb
+if [ -f "$character" ]; then
+  timeout 60 "$cli" record --device voice --character "$character" -o "$tmp/gltf/hero.glb" \
+    --report "$tmp/gltf/hero.json" -q </dev/null 2>"$tmp/hero.err"
+  check "record --character poses the user's character" \
+    '[ -s "$tmp/gltf/hero.glb" ] && [ -s "$tmp/gltf/hero.wav" ] && grep -q "\"character\"" "$tmp/gltf/hero.json"'
+fi
+
 # --- the take's level -----------------------------------------------------------
 mkdir -p "$tmp/level"
 timeout 60 "$cli" record --device loud -o "$tmp/level/loud.glb" </dev/null >"$tmp/loud.out" 2>&1
