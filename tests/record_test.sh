@@ -188,6 +188,10 @@ refuse "a bad --rate" "--rate" --device voice --rate 1234.5 -o "$tmp/refuse/c.gl
 refuse "a bad --seconds" "--seconds" --device voice --seconds 0 -o "$tmp/refuse/c.glb"
 "$cli" fit "$tmp/voice.wav" --device voice -o "$tmp/refuse/c.glb" 2>"$tmp/refuse.err"
 check "fit refuses record's options" '[ $? -eq 1 ] && grep -q "for intomo record" "$tmp/refuse.err"'
+refuse "a clip in a directory that does not exist (before the take, not after)" "cannot write in" \
+  --device voice -o "$tmp/refuse/no/such/dir/c.glb"
+refuse "a plot in a directory that does not exist" "cannot write in" \
+  --device voice -o "$tmp/refuse/c.glb" --plot "$tmp/refuse/nowhere/c.svg"
 refuse "an output named .wav that the take's audio takes" "the take's audio is written there" \
   --device voice -o "$tmp/refuse/c.glb" --csv "$tmp/refuse/c.wav"
 

@@ -143,6 +143,20 @@ static int name_take(const cli_options *o, int number, take_paths *p) {
   return ok;
 }
 
+/* 0 when the directory of path takes new files; else 1 after saying so
+ * (before the take, not after it, when it would be lost). */
+static int check_writable_directory(const char *path) {
+  if (!path[0]) return 0;
+  char directory[PATH_SIZE];
+  const char *slash = strrchr(path, '/');
+  if (!slash) snprintf(directory, sizeof directory, ".");
+  else if (slash == path) snprintf(directory, sizeof directory, "/");
+  else snprintf(directory, sizeof directory, "%.*s", (int)(slash - path), path);
+  if (access(directory, W_OK | X_OK) == 0) return 0;
+  fprintf(stderr, "intomo: %s: cannot write in %s (%s)\n", path, directory, strerror(errno));
+  return 1;
+}
+
 static int take_exists(const take_paths *p) {
   return exists(p->output) || exists(p->bin) || exists(p->wav) || exists(p->csv) ||
          exists(p->report) || exists(p->plot);
@@ -358,6 +372,9 @@ int cli_run_record(cli_options *o) {
     if (strcmp(others[i], paths.wav) == 0)
       return cli_fail("%s: the take's audio is written there; give the outputs other names%s",
                       paths.wav, "");
+  const char *set[6] = {paths.output, paths.bin, paths.wav, paths.csv, paths.report, paths.plot};
+  for (int i = 0; i < 6; i++)
+    if (check_writable_directory(set[i])) return 1;
   intomo_character character = {0};
   if (o->character && cli_load_character(o, &character)) return 1;
   intomo_error err;
