@@ -14,5 +14,6 @@
 #include "intomo/export.h"
 #include "intomo/plot.h"
 #include "intomo/report.h"
+#include "intomo/preview.h"
 
 #endif

@@ -15,6 +15,7 @@ typedef struct cli_options {
   const char *csv;
   const char *report;
   const char *plot;
+  const char *html;        /* --html: the preview page */
   int quiet;
   int verbose;
   int json;

@@ -34,6 +34,8 @@ static const char USAGE[] =
     "                         solver statistics, the input and the options used\n"
     "  --plot FIT.svg         target speed k*P(t) against hand speed |V(t)|, with\n"
     "                         peaks and via-points marked\n"
+    "  --html PREVIEW.html    one self-contained page that plays the clip in 3-D\n"
+    "                         with the voice and the speed plot (docs/preview.md)\n"
     "  --segments auto|N      auto (default): one segment per accent (pitch peak);\n"
     "                         N: the N most prominent peaks; 1 is the paper's model\n"
     "  --via T1,T2,...        via-point times by hand, motion seconds from the voiced\n"
@@ -202,7 +204,7 @@ static long parse_list(const char *text, double *out, size_t capacity) {
 
 static int is_value_option(const char *arg) {
   static const char *const names[] = {
-      "-o", "--output", "--csv", "--report", "--plot", "--start", "--target",
+      "-o", "--output", "--csv", "--report", "--plot", "--html", "--start", "--target",
       "--start-velocity", "--feature", "--duration", "--fps", "--jerk-weight", "--f0-min",
       "--f0-max", "--hop", "--max-gap", "--segments", "--rig", "--shoulder", "--upper-arm",
       "--forearm", "--max-duration", "--via", "--k", "--min-prominence",
@@ -281,6 +283,8 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
       o->report = value;
     } else if (strcmp(arg, "--plot") == 0) {
       o->plot = value;
+    } else if (strcmp(arg, "--html") == 0) {
+      o->html = value;
     } else if (strcmp(arg, "--segments") == 0) {
       if (strcmp(value, "auto") == 0) {
         o->segment.segment_count = 0;
@@ -478,6 +482,9 @@ static int parse_arguments(int argc, char **argv, cli_options *o) {
                   o->stop_silence_given))
     return cli_fail("--device, --list-devices, --seconds, --rate and --stop-silence are for "
                     "intomo record, not %s%s", o->command, "");
+  if (o->html && (strcmp(o->command, "contour") == 0 || strcmp(o->command, "segment") == 0))
+    return cli_fail("--html %s: the preview page comes with a clip (intomo fit or record)%s",
+                    o->html, "");
   if (record && o->input)
     return cli_fail("record %s: record takes no INPUT; it records from --device (see intomo "
                     "--help)%s", o->input, "");
@@ -521,9 +528,11 @@ int cli_check_outputs(const cli_options *o) {
       format == INTOMO_GLTF_TEXT && output_length < sizeof bin_path)
     snprintf(bin_path, sizeof bin_path, "%.*s.bin", (int)(output_length - strlen(".gltf")),
              o->output);
-  const char *outputs[5] = {o->output, bin_path[0] ? bin_path : NULL, o->csv, o->report, o->plot};
-  const char *names[5] = {"-o", "-o (the .bin beside the .gltf)", "--csv", "--report", "--plot"};
-  for (int i = 0; i < 5; i++) {
+  const char *outputs[6] = {o->output, bin_path[0] ? bin_path : NULL, o->csv, o->report, o->plot,
+                            o->html};
+  const char *names[6] = {"-o", "-o (the .bin beside the .gltf)", "--csv", "--report", "--plot",
+                          "--html"};
+  for (int i = 0; i < 6; i++) {
     if (outputs[i] && same_file(o->input, outputs[i]))
       return cli_fail("%s: the output would overwrite the input %s", outputs[i], o->input);
     for (int j = 0; j < i; j++) {
@@ -667,7 +676,7 @@ static int run_segment(const cli_options *o) {
 static int write_fit_outputs(const cli_options *o, const intomo_contour *contour,
                              const intomo_segmentation *seg, const double *via, size_t via_count,
                              const intomo_trajectory *trajectory, const intomo_fit_report *report,
-                             const input_info *info) {
+                             const intomo_audio *audio, const input_info *info) {
   intomo_error err;
   intomo_output_set outputs = {0};
   intomo_clip_options clip = {o->fps, cli_input_name(o), o->rig, &o->arm, o->loaded,
@@ -714,6 +723,13 @@ static int write_fit_outputs(const cli_options *o, const intomo_contour *contour
     if (intomo_report_json(report, seg, via, via_count, &context, &bytes, &err) != INTOMO_OK ||
         intomo_output_set_add(&outputs, o->report, &bytes, &err) != INTOMO_OK)
       rc = cli_fail("%s: %s", o->report, err.message);
+  }
+  if (rc == 0 && o->html) {
+    const intomo_preview_inputs page = {trajectory, contour,         report,          &o->endpoints,
+                                        &clip,      audio,           cli_input_name(o)};
+    if (intomo_preview_html(&page, &bytes, &err) != INTOMO_OK ||
+        intomo_output_set_add(&outputs, o->html, &bytes, &err) != INTOMO_OK)
+      rc = cli_fail("%s: %s", o->html, err.message);
   }
   if (rc == 0 && commit_outputs(&outputs, &err) != INTOMO_OK)
     rc = cli_fail("%s%s", err.message, "");
@@ -788,8 +804,8 @@ static void print_summary(const cli_options *o, const intomo_contour *contour,
   print_channel_note(info);
   print_fit_hint(o, contour, r);
   printf("wrote %s", o->output);
-  const char *extra[3] = {o->csv, o->report, o->plot};
-  for (int i = 0; i < 3; i++)
+  const char *extra[4] = {o->csv, o->report, o->plot, o->html};
+  for (int i = 0; i < 4; i++)
     if (extra[i]) printf(", %s", extra[i]);
   printf("\n");
 }
@@ -862,7 +878,7 @@ int cli_fit_audio(const cli_options *o, const intomo_audio *audio, input_info *i
   started = cli_now_s();
   if (rc == 0)
     rc = write_fit_outputs(o, &contour, o->via_given ? NULL : &seg, via, via_count, &trajectory,
-                           &report, info);
+                           &report, audio, info);
   const double export_s = cli_now_s() - started;
   if (rc == 0 && result) {
     result->r_squared = report.r_squared;

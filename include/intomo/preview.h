@@ -1,0 +1,63 @@
+/* intomo — the preview page: one self-contained HTML file that plays the clip
+ * in a 3-D view with the voice that drove it and the speed plot.
+ *
+ * The page needs nothing at view time: the clip (a GLB), the voice (the
+ * input audio over the motion's span as Ogg Vorbis, or FLAC when Vorbis
+ * cannot take the sample rate), the sampled motion (the CSV intomo --csv
+ * writes), the fit's summary and three.js (the version
+ * intomo_preview_three_version() names, MIT licence, gzipped; the page
+ * inflates it with the browser's DecompressionStream) are all inside it, and
+ * it works from file://. Its scripting API and controls: docs/preview.md.
+ */
+#ifndef INTOMO_PREVIEW_H
+#define INTOMO_PREVIEW_H
+
+#include "intomo/contour.h"
+#include "intomo/decode.h"
+#include "intomo/export.h"
+#include "intomo/fit.h"
+#include "intomo/status.h"
+#include "intomo/trajectory.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* What a page shows. Every pointer but title must be non-NULL and describe
+ * one fit: the trajectory and report intomo_fit gave for the contour, which
+ * was analysed from audio. clip holds the clip's options (fps, rig, arm, a
+ * character) as for intomo_export_gltf_memory. */
+typedef struct intomo_preview_inputs {
+  const intomo_trajectory *trajectory;
+  const intomo_contour *contour;
+  const intomo_fit_report *report;
+  const intomo_fit_endpoints *endpoints;
+  const intomo_clip_options *clip;
+  const intomo_audio *audio;   /* the decoded input the contour came from */
+  const char *title;           /* shown as the page's title; NULL: "intomo" */
+} intomo_preview_inputs;
+
+/* Builds the page in memory. A missing input, an audio/report mismatch (a
+ * motion whose audio span lies wholly outside the audio) or a clip error
+ * (INTOMO_ERR_OUT_OF_REACH, ...) is returned with err saying why. The caller
+ * owns *html (intomo_bytes_destroy); on failure it is empty. */
+intomo_status intomo_preview_html(const intomo_preview_inputs *inputs, intomo_bytes *html,
+                                  intomo_error *err);
+
+/* The audio from start_s for duration_s seconds (input seconds; silence
+ * where that lies outside the audio) compressed in memory: Ogg Vorbis, or
+ * FLAC when the Vorbis encoder refuses the rate. *mime is set to a static
+ * "audio/ogg" or "audio/flac". duration_s must be > 0 and at most 600 s.
+ * The caller owns *compressed (intomo_bytes_destroy). */
+intomo_status intomo_preview_audio(const intomo_audio *audio, double start_s, double duration_s,
+                                   intomo_bytes *compressed, const char **mime,
+                                   intomo_error *err);
+
+/* The three.js version the page embeds ("0.187.0"). Static string. */
+const char *intomo_preview_three_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

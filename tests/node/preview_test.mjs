@@ -1,0 +1,242 @@
+// Opens the preview pages `intomo fit --html` writes in headless Chromium,
+// from file://, and checks them through the page's scripting API
+// (docs/preview.md) against the CSV the same run wrote.
+//
+// usage: node preview_test.mjs --build-dir DIR PAGE.html:TRAJ.csv [...]
+//
+// For each page:
+//   - no console error and no uncaught exception;
+//   - no request leaves the file: every request is the page's own file:// URL
+//     or a data: or blob: URL (anything else is blocked and fails the page);
+//   - window.intomo appears, with duration = the CSV's last time_s;
+//   - the 3-D view is not blank: a screenshot of its canvas at mid-motion
+//     (DIR/preview/NAME-mid.png) has a pixel variance above --min-variance;
+//   - after `await intomo.seek(t)` at keys across the clip, handPosition() is
+//     the CSV's x,y,z within --tol-mm (1 mm) and audioTime() the CSV's
+//     audio_time_s within --tol-audio-ms (20 ms), and the plot's playhead
+//     moves forward with t;
+//   - a click on the plot seeks: audioTime() then matches the clicked time.
+// It prints one PASS or FAIL line per check and "preview: N passed, N failed".
+// Exit status: 0 all pass, 1 some check fails, 2 usage or setup problem.
+import { mkdir, mkdtemp, readFile, rm } from 'node:fs/promises';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+import { createRequire } from 'node:module';
+
+const HERE = path.dirname(fileURLToPath(import.meta.url));
+const CHROMIUM_ARGS = [
+  '--headless', '--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync',
+  '--no-first-run', '--autoplay-policy=no-user-gesture-required',
+];
+const USAGE = 'usage: node preview_test.mjs [--build-dir DIR] [--chromium PATH] [--tol-mm MM] '
+  + '[--tol-audio-ms MS] [--keys N] [--min-variance V] PAGE.html:TRAJ.csv [...]';
+
+function parseArgs(argv) {
+  const opt = { buildDir: '.', chromium: '/usr/bin/chromium', tolMm: 1, tolAudioMs: 20, keys: 12,
+    minVariance: 20, pairs: [] };
+  for (let i = 0; i < argv.length; i++) {
+    const a = argv[i];
+    const value = () => { if (i + 1 >= argv.length) throw new Error(`${a} needs a value`); return argv[++i]; };
+    switch (a) {
+      case '--build-dir': opt.buildDir = value(); break;
+      case '--chromium': opt.chromium = value(); break;
+      case '--tol-mm': opt.tolMm = Number(value()); break;
+      case '--tol-audio-ms': opt.tolAudioMs = Number(value()); break;
+      case '--keys': opt.keys = Number(value()); break;
+      case '--min-variance': opt.minVariance = Number(value()); break;
+      default: {
+        const m = /^(.+\.html):(.+\.csv)$/.exec(a);
+        if (!m) throw new Error(`${a}: expected PAGE.html:TRAJ.csv`);
+        opt.pairs.push({ html: m[1], csv: m[2] });
+      }
+    }
+  }
+  if (!opt.pairs.length) throw new Error('no PAGE.html:TRAJ.csv given');
+  return opt;
+}
+
+function parseCsv(text) {
+  const lines = text.trim().split('\n');
+  const names = lines[0].split(',');
+  return lines.slice(1).map((line) => {
+    const cells = line.split(',').map(Number);
+    return Object.fromEntries(names.map((n, k) => [n, cells[k]]));
+  });
+}
+
+class Tally {
+  constructor() { this.passed = 0; this.failed = 0; }
+  check(ok, name, what, detail) {
+    if (ok) this.passed++; else this.failed++;
+    console.log(`${ok ? 'PASS' : 'FAIL'} ${name}: ${what}${detail ? ` (${detail})` : ''}`);
+  }
+}
+
+// Mean and variance of the luminance of a PNG, measured in the page (the
+// screenshot goes in as a data: URL).
+async function pngVariance(page, png) {
+  return page.evaluate(async (b64) => {
+    const image = new Image();
+    image.src = `data:image/png;base64,${b64}`;
+    await image.decode();
+    const c = document.createElement('canvas');
+    c.width = image.width;
+    c.height = image.height;
+    const g = c.getContext('2d');
+    g.drawImage(image, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    let sum = 0, sum2 = 0;
+    const n = d.length / 4;
+    for (let i = 0; i < d.length; i += 4) {
+      const y = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
+      sum += y;
+      sum2 += y * y;
+    }
+    const mean = sum / n;
+    return { width: c.width, height: c.height, mean, variance: sum2 / n - mean * mean };
+  }, png.toString('base64'));
+}
+
+async function checkPage(context, pair, opt, tally) {
+  const name = path.basename(pair.html, '.html');
+  const rows = parseCsv(await readFile(pair.csv, 'utf8'));
+  const pageUrl = pathToFileURL(path.resolve(pair.html)).href;
+  const page = await context.newPage();
+  const consoleErrors = [], stray = [];
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  page.on('pageerror', (e) => consoleErrors.push(`uncaught: ${e.message}`));
+  page.on('request', (r) => {
+    const u = r.url();
+    if (!(u === pageUrl || u.startsWith('data:') || u.startsWith('blob:'))) stray.push(u);
+  });
+  try {
+    await page.setViewportSize({ width: 1000, height: 900 });
+    await page.goto(pageUrl);
+    const state = await page.waitForFunction(
+      () => (window.intomo ? 'ready' : document.querySelector('#status.error') ? 'error' : null),
+      null, { timeout: 60000 }).then((h) => h.jsonValue(), (e) => `timeout: ${e.message}`);
+    const status = await page.$eval('#status', (e) => e.textContent).catch(() => '');
+    tally.check(state === 'ready', name, 'window.intomo is ready', state === 'ready' ? '' : `${state}; ${status}`);
+    if (state !== 'ready') return;
+
+    const T = rows[rows.length - 1].time_s;
+    const duration = await page.evaluate(() => window.intomo.duration);
+    tally.check(Math.abs(duration - T) < 1e-6, name, 'intomo.duration is the CSV\'s last time_s',
+      `${duration} vs ${T}`);
+
+    // Keys across the clip: the first, the last and evenly between.
+    const picks = new Set([0, rows.length - 1]);
+    for (let k = 1; k < opt.keys - 1; k++) picks.add(Math.round((k * (rows.length - 1)) / (opt.keys - 1)));
+    let worstMm = 0, worstAudioMs = 0, worstRow = null, playheadForward = true, lastX = -Infinity;
+    for (const i of [...picks].sort((a, b) => a - b)) {
+      const r = rows[i];
+      const got = await page.evaluate(async (t) => {
+        await window.intomo.seek(t);
+        return { hand: window.intomo.handPosition(), audio: window.intomo.audioTime(),
+          playhead: Number(document.getElementById('playhead').getAttribute('x1')) };
+      }, r.time_s);
+      const mm = 1000 * Math.hypot(got.hand[0] - r.x, got.hand[1] - r.y, got.hand[2] - r.z);
+      const audioMs = 1000 * Math.abs(got.audio - r.audio_time_s);
+      if (mm > worstMm || audioMs > worstAudioMs) worstRow = { t: r.time_s, got, want: [r.x, r.y, r.z, r.audio_time_s] };
+      worstMm = Math.max(worstMm, mm);
+      worstAudioMs = Math.max(worstAudioMs, audioMs);
+      if (!(got.playhead > lastX || i === 0)) playheadForward = false;
+      lastX = got.playhead;
+    }
+    const detail = worstRow ? ` (at t = ${worstRow.t}: hand ${worstRow.got.hand.map((v) => v.toFixed(5)).join(',')}, `
+      + `audio ${worstRow.got.audio.toFixed(4)} s; CSV ${worstRow.want.map((v) => v.toFixed(5)).join(',')})` : '';
+    tally.check(worstMm <= opt.tolMm, name, `handPosition() after seek at ${picks.size} keys is the CSV's x,y,z`,
+      `worst ${worstMm.toFixed(4)} mm, tol ${opt.tolMm} mm${worstMm <= opt.tolMm ? '' : detail}`);
+    tally.check(worstAudioMs <= opt.tolAudioMs, name, 'audioTime() after seek is the CSV\'s audio_time_s',
+      `worst ${worstAudioMs.toFixed(3)} ms, tol ${opt.tolAudioMs} ms${worstAudioMs <= opt.tolAudioMs ? '' : detail}`);
+    tally.check(playheadForward, name, 'the plot\'s playhead moves forward with the motion');
+
+    // A click on the plot at 40 % of the motion seeks there.
+    const clicked = await page.evaluate(async () => {
+      const plot = document.getElementById('plot');
+      const box = plot.getBoundingClientRect();
+      const scale = box.width / plot.viewBox.baseVal.width;
+      const left = 58, right = 14, width = plot.viewBox.baseVal.width;
+      const x = box.left + scale * (left + 0.4 * (width - left - right));
+      plot.dispatchEvent(new MouseEvent('click', { clientX: x, clientY: box.top + box.height / 2, bubbles: true }));
+      await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
+      return window.intomo.audioTime();
+    });
+    const want = rows[0].audio_time_s + 0.4 * (rows[rows.length - 1].audio_time_s - rows[0].audio_time_s);
+    tally.check(Math.abs(clicked - want) < 0.01 + opt.tolAudioMs / 1000, name,
+      'a click on the plot at 40 % seeks there', `audio ${clicked.toFixed(3)} s, want ${want.toFixed(3)} s`);
+
+    // The 3-D view at mid-motion is not blank.
+    await page.evaluate((t) => window.intomo.seek(t), T / 2);
+    const shotDir = path.join(opt.buildDir, 'preview');
+    await mkdir(shotDir, { recursive: true });
+    const shotPath = path.join(shotDir, `${name}-mid.png`);
+    const png = await page.locator('#view').screenshot({ path: shotPath });
+    const v = await pngVariance(page, png);
+    tally.check(v.variance > opt.minVariance, name, 'the 3-D view at mid-motion is not blank',
+      `luminance variance ${v.variance.toFixed(1)} over ${v.width}x${v.height}, need > ${opt.minVariance}; ${shotPath}`);
+    const pagePng = path.join(shotDir, `${name}-page.png`);
+    await page.screenshot({ path: pagePng, fullPage: true });
+
+    tally.check(consoleErrors.length === 0, name, 'no console errors', consoleErrors.join(' | '));
+    tally.check(stray.length === 0, name, 'no request leaves the file (only file://, data:, blob:)',
+      stray.length ? stray.join(', ') : '');
+  } finally {
+    await page.close();
+  }
+}
+
+async function main() {
+  let opt;
+  try {
+    opt = parseArgs(process.argv.slice(2));
+  } catch (err) {
+    console.error(`preview: ${err.message}\n${USAGE}`);
+    return 2;
+  }
+  const require = createRequire(path.join(HERE, 'package.json'));
+  let chromium;
+  try {
+    ({ chromium } = require('playwright-core'));
+  } catch (err) {
+    console.error(`preview: setup: cannot load playwright-core from ${HERE}/node_modules; run 'make deps'`);
+    return 2;
+  }
+  const profile = await mkdtemp(path.join(tmpdir(), 'intomo-preview-'));
+  let context;
+  try {
+    context = await chromium.launchPersistentContext(profile, {
+      executablePath: opt.chromium, headless: true, args: CHROMIUM_ARGS,
+    });
+  } catch (err) {
+    console.error(`preview: setup: cannot launch Chromium (${opt.chromium}): ${err.message.split('\n')[0]}`);
+    await rm(profile, { recursive: true, force: true });
+    return 2;
+  }
+  const tally = new Tally();
+  const blocked = [];
+  // Nothing goes out: any network request is refused (and fails its page
+  // through the request check above).
+  await context.route('**/*', (route) => {
+    const u = route.request().url();
+    if (u.startsWith('file:') || u.startsWith('data:') || u.startsWith('blob:')) return route.continue();
+    blocked.push(u);
+    return route.abort('blockedbyclient');
+  });
+  try {
+    for (const pair of opt.pairs) await checkPage(context, pair, opt, tally);
+  } finally {
+    await context.close();
+    await rm(profile, { recursive: true, force: true });
+  }
+  if (blocked.length) console.log(`NOTE blocked: ${blocked.join(', ')}`);
+  console.log(`preview: ${tally.passed} passed, ${tally.failed} failed`);
+  return tally.failed ? 1 : 0;
+}
+
+main().then((code) => process.exit(code), (err) => {
+  console.error(`preview: ${err.stack || err}`);
+  process.exit(1);
+});
