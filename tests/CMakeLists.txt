@@ -1,5 +1,6 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS status decode capture contour segment trajectory fit rig export plot report character)
+set(INTOMO_UNIT_TESTS status decode capture contour segment trajectory fit rig export plot report
+  character preview)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
   target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)
@@ -29,6 +30,13 @@ set_tests_properties(chain_audio PROPERTIES TIMEOUT 120)
 add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.sh
   $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} --require-rig)
 set_tests_properties(viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# The preview page (--html) opened from file:// in headless Chromium and
+# checked through its scripting API against the CSV (tests/node/preview_test.mjs),
+# on the built-in figure and two characters; a 3 s take's page under 2 MB.
+add_test(NAME preview_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/preview_test.sh
+  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:synth_voice> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(preview_browser PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # Clips imported into Blender 3.4 (headless, the bundled glTF importer): the
 # hand at every key against the CSV, for each test character and the seated

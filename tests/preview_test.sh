@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# The preview page (`intomo fit --html`) in a real browser: headless Chromium
+# through the pinned playwright-core opens each page from file:// and
+# tests/node/preview_test.mjs checks it against the CSV of the same run (no
+# console error, no request leaving the file, a 3-D view that is not blank,
+# the hand and the audio where the CSV says after seek(t), the plot's
+# playhead and click-to-seek). The pages: a sample on the built-in figure,
+# the same voice on two test characters (a glTF and a VRM 0.x), and a 3 s
+# take at 44.1 kHz, whose page must stay under 2 MB.
+#
+# usage: bash tests/preview_test.sh PATH_TO_intomo_cli PATH_TO_synth-voice SOURCE_DIR BUILD_DIR
+#
+# Screenshots go to BUILD_DIR/preview/ (NAME-mid.png the 3-D view, NAME-page.png
+# the whole page). The work directory is removed when everything passes and
+# kept, for a look, when something fails.
+# Exit status: 0 pass, 1 some check fails, 2 setup problem.
+set -u
+if [ "$#" -ne 4 ]; then
+  echo "usage: bash $0 PATH_TO_intomo_cli PATH_TO_synth-voice SOURCE_DIR BUILD_DIR" >&2
+  exit 2
+fi
+cli=$1 synth=$2 src=$3 build=$4
+MAX_PAGE_BYTES=2000000
+
+if ! command -v node >/dev/null 2>&1; then
+  echo "preview: setup: node is not installed" >&2
+  exit 2
+fi
+if [ ! -f "$src/tests/node/node_modules/playwright-core/package.json" ]; then
+  echo "preview: setup: $src/tests/node/node_modules/playwright-core is missing; run 'make deps'" >&2
+  exit 2
+fi
+
+work=$(mktemp -d "$build/preview_test.XXXXXX") || exit 1
+passed=0 failed=0
+ok() { passed=$((passed + 1)); echo "PASS $*"; }
+bad() { failed=$((failed + 1)); echo "FAIL $*"; }
+
+# fit NAME INPUT [FIT OPTIONS...]: writes NAME.glb|vrm, NAME.csv and NAME.html.
+pairs=()
+fit() {
+  local name=$1 input=$2 clip=$work/$1.glb
+  shift 2
+  case " $* " in *" --character "*.vrm" "*) clip=$work/$name.vrm ;; esac
+  if "$cli" fit "$input" -o "$clip" --csv "$work/$name.csv" --html "$work/$name.html" -q "$@" \
+       > "$work/$name.log" 2>&1 && [ -s "$work/$name.html" ]; then
+    ok "$name: intomo fit --html wrote the page ($(wc -c < "$work/$name.html") bytes)"
+    pairs+=("$work/$name.html:$work/$name.csv")
+  else
+    bad "$name: intomo fit --html failed: $(cat "$work/$name.log")"
+  fi
+}
+
+chars=$src/tests/data/characters
+fit three-accents "$src/samples/three-accents.wav"
+fit rigged-figure "$src/samples/three-accents.wav" --character "$chars/RiggedFigure.glb"
+fit robot "$src/samples/three-accents.wav" --character "$chars/debug_robot.vrm"
+
+# A 3 s take at 44.1 kHz (two accents), for the page's size.
+if "$synth" -o "$work/take3s.wav" --rate 44100 --duration 3 --pad 0.1 \
+     --accent 0.8:5:0.5 --accent 2.1:4:0.6 > "$work/synth.log" 2>&1; then
+  fit take3s "$work/take3s.wav"
+  if [ -s "$work/take3s.html" ]; then
+    size=$(wc -c < "$work/take3s.html")
+    if [ "$size" -lt "$MAX_PAGE_BYTES" ]; then
+      ok "take3s: the page of a 3 s take is $size bytes (< $MAX_PAGE_BYTES)"
+    else
+      bad "take3s: the page of a 3 s take is $size bytes (>= $MAX_PAGE_BYTES)"
+    fi
+  fi
+else
+  bad "synth-voice failed: $(cat "$work/synth.log")"
+fi
+
+status=0
+if [ "${#pairs[@]}" -gt 0 ]; then
+  node "$src/tests/node/preview_test.mjs" --build-dir "$build" "${pairs[@]}"
+  status=$?
+fi
+if [ "$status" -eq 2 ]; then
+  echo "preview: setup problem (see above); pages kept in $work"
+  exit 2
+fi
+echo "preview pages: $passed passed, $failed failed"
+if [ "$failed" -ne 0 ] || [ "$status" -ne 0 ]; then
+  echo "preview: pages kept in $work"
+  exit 1
+fi
+rm -rf -- "$work"
+exit 0
