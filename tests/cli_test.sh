@@ -334,6 +334,19 @@ expect_error ".vrm from a plain glTF" "needs a VRM character" "$work/out.vrm" --
 expect_error "a character that is not glTF" "not glTF" "$wav" -- fit "$wav" --character "$wav" -o "$work/out.glb"
 expect_error "a target out of the character's reach" "beyond the arm's reach" "$wav" -- fit "$wav" --character "$chars/debug_robot.vrm" -o "$work/out.glb" --target 0,1,3
 
+# The preview page (--html): written with the clip, on the figure and on a
+# character; its path refused like the other outputs'.
+"$cli" fit "$wav" -o "$work/pv.glb" --csv "$work/pv.csv" --html "$work/pv.html" > "$work/pv.out" &&
+  head -c 15 "$work/pv.html" | grep -q '<!DOCTYPE html>' && grep -q "wrote $work/pv.glb, $work/pv.csv, $work/pv.html" "$work/pv.out" &&
+  ok || bad "--html: no page, or the summary does not name it: $(cat "$work/pv.out")"
+"$cli" fit "$wav" --character "$chars/RiggedFigure.glb" -o "$work/pvc.glb" --html "$work/pvc.html" -q &&
+  grep -q '"character":true' "$work/pvc.html" && ok || bad "--html with a character"
+expect_error "--html in a missing directory" "cannot write" "$work/nodir/out.html" -- fit "$wav" -o "$work/out.glb" --html "$work/nodir/out.html"
+expect_error "--html and --plot one file" "named by both --plot and --html" "$work/out.svg" -- fit "$wav" -o "$work/out.glb" --plot "$work/out.svg" --html "$work/out.svg"
+expect_error "--html as the clip" "named by both -o and --html" "$work/out.glb" -- fit "$wav" -o "$work/out.glb" --html "$work/out.glb"
+expect_error "--html over the input" "overwrite the input" "$work/in.wav" -- fit "$work/in.wav" -o "$work/out.glb" --html "$work/in.wav"
+expect_error "--html with contour" "comes with a clip" "--html" -- contour "$wav" -o "$work/out.csv" --html "$work/out.html"
+
 # A failing run leaves an earlier clip as it was.
 "$cli" fit "$wav" -o "$work/keep.glb" -q
 cp "$work/keep.glb" "$work/keep.before"
