@@ -4,7 +4,8 @@
 # tests/node/preview_test.mjs checks it against the CSV of the same run (no
 # console error, no request leaving the file, a 3-D view that is not blank,
 # the hand and the audio where the CSV says after seek(t), the plot's
-# playhead and click-to-seek). The pages: a sample on the built-in figure,
+# playhead and click-to-seek, the voice in the page the input from the
+# report's active_start_s). The pages: a sample on the built-in figure,
 # the same voice on two test characters (a glTF and a VRM 0.x), and a 3 s
 # take at 44.1 kHz, whose page must stay under 2 MB.
 #
@@ -45,7 +46,7 @@ fit() {
   if "$cli" fit "$input" -o "$clip" --csv "$work/$name.csv" --html "$work/$name.html" -q "$@" \
        > "$work/$name.log" 2>&1 && [ -s "$work/$name.html" ]; then
     ok "$name: intomo fit --html wrote the page ($(wc -c < "$work/$name.html") bytes)"
-    pairs+=("$work/$name.html:$work/$name.csv")
+    pairs+=("$work/$name.html:$work/$name.csv:$input")
   else
     bad "$name: intomo fit --html failed: $(cat "$work/$name.log")"
   fi

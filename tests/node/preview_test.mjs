@@ -2,20 +2,25 @@
 // from file://, and checks them through the page's scripting API
 // (docs/preview.md) against the CSV the same run wrote.
 //
-// usage: node preview_test.mjs --build-dir DIR PAGE.html:TRAJ.csv [...]
+// usage: node preview_test.mjs --build-dir DIR PAGE.html:TRAJ.csv[:INPUT.wav] [...]
 //
 // For each page:
 //   - no console error and no uncaught exception;
 //   - no request leaves the file: every request is the page's own file:// URL
 //     or a data: or blob: URL (anything else is blocked and fails the page);
 //   - window.intomo appears, with duration = the CSV's last time_s;
+//   - the voice decodes (the audio element's metadata) and lasts the
+//     motion's span of the input;
 //   - the 3-D view is not blank: a screenshot of its canvas at mid-motion
 //     (DIR/preview/NAME-mid.png) has a pixel variance above --min-variance;
 //   - after `await intomo.seek(t)` at keys across the clip, handPosition() is
 //     the CSV's x,y,z within --tol-mm (1 mm) and audioTime() the CSV's
 //     audio_time_s within --tol-audio-ms (20 ms), and the plot's playhead
 //     moves forward with t;
-//   - a click on the plot seeks: audioTime() then matches the clicked time.
+//   - a click on the plot seeks: audioTime() then matches the clicked time;
+//   - given the input (a 16-bit PCM mono WAV), the embedded voice decoded by
+//     the browser (Web Audio) is the input from the report's active_start_s:
+//     the best-matching lag is within --tol-lag-ms (1 ms).
 // It prints one PASS or FAIL line per check and "preview: N passed, N failed".
 // Exit status: 0 all pass, 1 some check fails, 2 usage or setup problem.
 import { mkdir, mkdtemp, readFile, rm } from 'node:fs/promises';
@@ -31,11 +36,11 @@ const CHROMIUM_ARGS = [
   '--no-first-run', '--autoplay-policy=no-user-gesture-required',
 ];
 const USAGE = 'usage: node preview_test.mjs [--build-dir DIR] [--chromium PATH] [--tol-mm MM] '
-  + '[--tol-audio-ms MS] [--keys N] [--min-variance V] PAGE.html:TRAJ.csv [...]';
+  + '[--tol-audio-ms MS] [--keys N] [--min-variance V] PAGE.html:TRAJ.csv[:INPUT.wav] [...]';
 
 function parseArgs(argv) {
   const opt = { buildDir: '.', chromium: '/usr/bin/chromium', tolMm: 1, tolAudioMs: 20, keys: 12,
-    minVariance: 20, pairs: [] };
+    minVariance: 20, tolLagMs: 1, pairs: [] };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     const value = () => { if (i + 1 >= argv.length) throw new Error(`${a} needs a value`); return argv[++i]; };
@@ -46,10 +51,11 @@ function parseArgs(argv) {
       case '--tol-audio-ms': opt.tolAudioMs = Number(value()); break;
       case '--keys': opt.keys = Number(value()); break;
       case '--min-variance': opt.minVariance = Number(value()); break;
+      case '--tol-lag-ms': opt.tolLagMs = Number(value()); break;
       default: {
-        const m = /^(.+\.html):(.+\.csv)$/.exec(a);
-        if (!m) throw new Error(`${a}: expected PAGE.html:TRAJ.csv`);
-        opt.pairs.push({ html: m[1], csv: m[2] });
+        const m = /^(.+\.html):(.+\.csv)(?::(.+\.wav))?$/.exec(a);
+        if (!m) throw new Error(`${a}: expected PAGE.html:TRAJ.csv[:INPUT.wav]`);
+        opt.pairs.push({ html: m[1], csv: m[2], wav: m[3] });
       }
     }
   }
@@ -64,6 +70,25 @@ function parseCsv(text) {
     const cells = line.split(',').map(Number);
     return Object.fromEntries(names.map((n, k) => [n, cells[k]]));
   });
+}
+
+// The samples of a 16-bit PCM mono WAV, and its rate.
+function readWav(bytes) {
+  let offset = 12, rate = 0, channels = 0, bits = 0;
+  while (offset + 8 <= bytes.length) {
+    const id = bytes.toString('ascii', offset, offset + 4), n = bytes.readUInt32LE(offset + 4);
+    if (id === 'fmt ') {
+      channels = bytes.readUInt16LE(offset + 10);
+      rate = bytes.readUInt32LE(offset + 12);
+      bits = bytes.readUInt16LE(offset + 22);
+    } else if (id === 'data') {
+      if (channels !== 1 || bits !== 16) return null;
+      const pcm = bytes.subarray(offset + 8, offset + 8 + n);
+      return { rate, samples: Array.from({ length: pcm.length >> 1 }, (_, i) => pcm.readInt16LE(2 * i) / 32768) };
+    }
+    offset += 8 + n + (n & 1);
+  }
+  return null;
 }
 
 class Tally {
@@ -126,6 +151,18 @@ async function checkPage(context, pair, opt, tally) {
     tally.check(Math.abs(duration - T) < 1e-6, name, 'intomo.duration is the CSV\'s last time_s',
       `${duration} vs ${T}`);
 
+    // The voice decodes, and its length is the motion's span of the input.
+    const voice = await page.evaluate(() => {
+      const a = document.getElementById('voice');
+      const d = JSON.parse(document.getElementById('intomo-data').textContent);
+      return { readyState: a.readyState, error: a.error ? a.error.message || String(a.error.code) : '',
+        duration: a.duration, want: d.audio.duration_s, mime: d.audio.mime };
+    });
+    tally.check(voice.readyState >= 1 && !voice.error && Math.abs(voice.duration - voice.want) <= opt.tolAudioMs / 1000,
+      name, 'the voice decodes and spans the motion',
+      `${voice.mime}, readyState ${voice.readyState}${voice.error ? `, error ${voice.error}` : ''}, `
+      + `${Number(voice.duration).toFixed(4)} s vs ${voice.want.toFixed(4)} s`);
+
     // Keys across the clip: the first, the last and evenly between.
     const picks = new Set([0, rows.length - 1]);
     for (let k = 1; k < opt.keys - 1; k++) picks.add(Math.round((k * (rows.length - 1)) / (opt.keys - 1)));
@@ -167,6 +204,30 @@ async function checkPage(context, pair, opt, tally) {
     const want = rows[0].audio_time_s + 0.4 * (rows[rows.length - 1].audio_time_s - rows[0].audio_time_s);
     tally.check(Math.abs(clicked - want) < 0.01 + opt.tolAudioMs / 1000, name,
       'a click on the plot at 40 % seeks there', `audio ${clicked.toFixed(3)} s, want ${want.toFixed(3)} s`);
+
+    // The voice is the input from active_start_s: decoded by the browser, the
+    // lag at which it best matches the input is 0.
+    if (pair.wav) {
+      const input = readWav(await readFile(pair.wav));
+      const lag = input && await page.evaluate(async ({ x, rate }) => {
+        const d = JSON.parse(document.getElementById('intomo-data').textContent);
+        const bytes = Uint8Array.from(atob(d.audio.base64), (c) => c.charCodeAt(0));
+        const y = (await new OfflineAudioContext(1, 1, rate).decodeAudioData(bytes.buffer)).getChannelData(0);
+        const start = Math.round(d.audio.start_s * rate), reach = Math.round(0.03 * rate);
+        let best = -Infinity, bestLag = 0;
+        for (let lag = -reach; lag <= reach; lag++) {
+          let sum = 0;
+          for (let i = 0; i < y.length; i += 2) {
+            const j = start + i + lag;
+            if (j >= 0 && j < x.length) sum += y[i] * x[j];
+          }
+          if (sum > best) { best = sum; bestLag = lag; }
+        }
+        return (1000 * bestLag) / rate;
+      }, { x: input.samples, rate: input.rate });
+      tally.check(input && Math.abs(lag) <= opt.tolLagMs, name,
+        'the embedded voice is the input from active_start_s', input ? `lag ${lag.toFixed(2)} ms` : `${pair.wav}: not a 16-bit mono WAV`);
+    }
 
     // The 3-D view at mid-motion is not blank.
     await page.evaluate((t) => window.intomo.seek(t), T / 2);
