@@ -14,7 +14,9 @@ all: build
 deps:
 	@bash scripts/install-deps
 
-$(BUILD_DIR)/CMakeCache.txt:
+# deps first: the configure step needs tests/node's npm packages (three.js and
+# esbuild, for the preview page) and stops with a message when they are missing.
+$(BUILD_DIR)/CMakeCache.txt: | deps
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo
 
 build: deps $(BUILD_DIR)/CMakeCache.txt
@@ -23,9 +25,10 @@ build: deps $(BUILD_DIR)/CMakeCache.txt
 demo: build
 	@mkdir -p $(DEMO_OUT)
 	$(BUILD_DIR)/intomo fit $(DEMO_INPUT) -o $(DEMO_OUT)/demo.glb --csv $(DEMO_OUT)/demo.csv \
-	  --plot $(DEMO_OUT)/demo.svg --report $(DEMO_OUT)/demo.json
+	  --plot $(DEMO_OUT)/demo.svg --report $(DEMO_OUT)/demo.json --html $(DEMO_OUT)/demo.html
 	@echo
 	@echo "The clip:    $(abspath $(DEMO_OUT)/demo.glb)  (open it in any glTF viewer or Blender)"
+	@echo "The preview: $(abspath $(DEMO_OUT)/demo.html)  (open it in a web browser: the clip in 3-D with the voice and the speed plot)"
 	@echo "The plot:    $(abspath $(DEMO_OUT)/demo.svg)  (open it in a web browser)"
 	@echo "The motion:  $(abspath $(DEMO_OUT)/demo.csv), the report: $(abspath $(DEMO_OUT)/demo.json)"
 
