@@ -18,6 +18,8 @@
 //     audio_time_s within --tol-audio-ms (20 ms), and the plot's playhead
 //     moves forward with t;
 //   - a click on the plot seeks: audioTime() then matches the clicked time;
+//   - Play at 0.5x plays the voice at half its rate and moves the playhead;
+//     Pause stops it;
 //   - given the input (a 16-bit PCM mono WAV), the embedded voice decoded by
 //     the browser (Web Audio) is the input from the report's active_start_s:
 //     the best-matching lag is within --tol-lag-ms (1 ms).
@@ -228,6 +230,31 @@ async function checkPage(context, pair, opt, tally) {
       tally.check(input && Math.abs(lag) <= opt.tolLagMs, name,
         'the embedded voice is the input from active_start_s', input ? `lag ${lag.toFixed(2)} ms` : `${pair.wav}: not a 16-bit mono WAV`);
     }
+
+    // Play at half speed: the audio plays at half its rate, both it and the
+    // playhead move on, and pause stops them.
+    const played = await page.evaluate(async () => {
+      await window.intomo.seek(0);
+      const speedSelect = document.getElementById('speed');
+      speedSelect.value = '0.5';
+      speedSelect.dispatchEvent(new Event('change'));
+      const a = document.getElementById('voice'), head = document.getElementById('playhead');
+      const x0 = Number(head.getAttribute('x1')), t0 = window.intomo.audioTime();
+      document.getElementById('play').click();
+      await new Promise((r) => setTimeout(r, 700));
+      const result = { rate: a.playbackRate, paused: a.paused, advanced_s: window.intomo.audioTime() - t0,
+        moved: Number(head.getAttribute('x1')) - x0 };
+      document.getElementById('play').click();
+      await new Promise((r) => requestAnimationFrame(r));
+      result.pausedAfter = a.paused;
+      return result;
+    });
+    const audioPerMotion = rows.length > 1
+      ? (rows[rows.length - 1].audio_time_s - rows[0].audio_time_s) / (rows[rows.length - 1].time_s - rows[0].time_s) : 1;
+    tally.check(Math.abs(played.rate - 0.5 * audioPerMotion) < 1e-9 && !played.paused && played.advanced_s > 0.05
+      && played.moved > 0 && played.pausedAfter, name, 'play at 0.5x plays the voice and moves the playhead; pause stops',
+      `playbackRate ${played.rate}, playing ${!played.paused}, audio +${played.advanced_s.toFixed(3)} s, `
+      + `playhead +${played.moved.toFixed(1)}, paused after ${played.pausedAfter}`);
 
     // The 3-D view at mid-motion is not blank.
     await page.evaluate((t) => window.intomo.seek(t), T / 2);
