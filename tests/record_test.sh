@@ -106,13 +106,16 @@ check "--list-devices: no library chatter on standard error" '[ ! -s "$tmp/list.
 # --- one take without a terminal --------------------------------------------
 mkdir -p "$tmp/one"
 timeout 60 "$cli" record --device voice -o "$tmp/one/clip.glb" --csv "$tmp/one/clip.csv" \
-  --report "$tmp/one/clip.json" --plot "$tmp/one/clip.svg" </dev/null >"$tmp/one.out" 2>"$tmp/one.err"
+  --report "$tmp/one/clip.json" --plot "$tmp/one/clip.svg" --html "$tmp/one/clip.html" \
+  </dev/null >"$tmp/one.out" 2>"$tmp/one.err"
 rc=$?
 check "record (no terminal) exits 0" '[ $rc -eq 0 ]'
 check "no library chatter on standard error (ALSA, JACK, PortAudio)" '[ ! -s "$tmp/one.err" ]'
 [ -s "$tmp/one.err" ] && sed 's/^/    stderr: /' "$tmp/one.err" | head -5
 check "the take is kept beside the clip as clip.wav" '[ -s "$tmp/one/clip.wav" ] && [ -s "$tmp/one/clip.glb" ]'
 check "csv, report and plot written" '[ -s "$tmp/one/clip.csv" ] && [ -s "$tmp/one/clip.json" ] && [ -s "$tmp/one/clip.svg" ]'
+check "the preview page written (--html), with the take's voice" \
+  'head -c 15 "$tmp/one/clip.html" | grep -q "<!DOCTYPE html>" && grep -q "\"mime\":\"audio/ogg\"" "$tmp/one/clip.html"'
 check "the summary names the device and the kept audio" \
   'grep -q "recording from \"voice\"" "$tmp/one.out" && grep -q "kept $tmp/one/clip.wav" "$tmp/one.out"'
 sox "$tmp/one/clip.wav" -t raw "$tmp/one/kept.raw" 2>/dev/null
@@ -136,12 +139,13 @@ check "the take fits as the voice's own file: $seg_take vs $seg_file segments, R
   '[ -n "$seg_take" ] && [ "$seg_take" = "$seg_file" ] && awk -v a="$r2_take" -v b="$r2_file" -v c="$dur_take" -v d="$dur_file" "BEGIN { exit !((a - b) < 0.01 && (b - a) < 0.01 && (c - d) < 0.03 && (d - c) < 0.03) }"'
 
 # A second run never overwrites the first take: it is take 2.
-sum_before=$(cat "$tmp/one/clip.glb" "$tmp/one/clip.wav" "$tmp/one/clip.csv" | sha256sum)
-timeout 60 "$cli" record --device voice -o "$tmp/one/clip.glb" --csv "$tmp/one/clip.csv" -q </dev/null 2>"$tmp/two.err"
-check "a second run writes the next numbered set (clip-2.glb, clip-2.wav, clip-2.csv)" \
-  '[ -s "$tmp/one/clip-2.glb" ] && [ -s "$tmp/one/clip-2.wav" ] && [ -s "$tmp/one/clip-2.csv" ]'
+sum_before=$(cat "$tmp/one/clip.glb" "$tmp/one/clip.wav" "$tmp/one/clip.csv" "$tmp/one/clip.html" | sha256sum)
+timeout 60 "$cli" record --device voice -o "$tmp/one/clip.glb" --csv "$tmp/one/clip.csv" \
+  --html "$tmp/one/clip.html" -q </dev/null 2>"$tmp/two.err"
+check "a second run writes the next numbered set (clip-2.glb, clip-2.wav, clip-2.csv, clip-2.html)" \
+  '[ -s "$tmp/one/clip-2.glb" ] && [ -s "$tmp/one/clip-2.wav" ] && [ -s "$tmp/one/clip-2.csv" ] && [ -s "$tmp/one/clip-2.html" ]'
 check "and leaves take 1 as it was" \
-  '[ "$(cat "$tmp/one/clip.glb" "$tmp/one/clip.wav" "$tmp/one/clip.csv" | sha256sum)" = "$sum_before" ]'
+  '[ "$(cat "$tmp/one/clip.glb" "$tmp/one/clip.wav" "$tmp/one/clip.csv" "$tmp/one/clip.html" | sha256sum)" = "$sum_before" ]'
 
 # A .gltf take set includes its .bin; a character's clip is that character.
 mkdir -p "$tmp/gltf"

@@ -97,7 +97,7 @@ static const char USAGE[] =
     "                         heard (default 1.0; 0: never)\n"
     "record records a take, trims the silence around the voice, fits it and\n"
     "prints the summary. Every take is kept: CLIP.wav beside CLIP.glb (and the\n"
-    "--csv, --report and --plot files), the next take as CLIP-2.wav,\n"
+    "--csv, --report, --plot and --html files), the next take as CLIP-2.wav,\n"
     "CLIP-2.glb, ... never overwriting a file that exists. At a terminal it\n"
     "shows a level meter; a take ends at Enter, at --seconds or at the\n"
     "silence; then Enter keeps it and quits, r records another (compared with\n"

@@ -121,7 +121,7 @@ static int numbered_path(const char *path, int number, const char *new_extension
 /* The files of take N. */
 typedef struct take_paths {
   char output[PATH_SIZE], bin[PATH_SIZE], wav[PATH_SIZE];
-  char csv[PATH_SIZE], report[PATH_SIZE], plot[PATH_SIZE];
+  char csv[PATH_SIZE], report[PATH_SIZE], plot[PATH_SIZE], html[PATH_SIZE];
 } take_paths;
 
 static int exists(const char *path) {
@@ -140,6 +140,7 @@ static int name_take(const cli_options *o, int number, take_paths *p) {
   if (ok && o->csv) ok = numbered_path(o->csv, number, NULL, p->csv, sizeof p->csv);
   if (ok && o->report) ok = numbered_path(o->report, number, NULL, p->report, sizeof p->report);
   if (ok && o->plot) ok = numbered_path(o->plot, number, NULL, p->plot, sizeof p->plot);
+  if (ok && o->html) ok = numbered_path(o->html, number, NULL, p->html, sizeof p->html);
   return ok;
 }
 
@@ -159,7 +160,7 @@ static int check_writable_directory(const char *path) {
 
 static int take_exists(const take_paths *p) {
   return exists(p->output) || exists(p->bin) || exists(p->wav) || exists(p->csv) ||
-         exists(p->report) || exists(p->plot);
+         exists(p->report) || exists(p->plot) || exists(p->html);
 }
 
 /* The first take number from `from` on whose files are all new. */
@@ -344,6 +345,7 @@ static int fit_take(const cli_options *o, const take_paths *p, const take_buffer
   take_options->csv = o->csv ? p->csv : NULL;
   take_options->report = o->report ? p->report : NULL;
   take_options->plot = o->plot ? p->plot : NULL;
+  take_options->html = o->html ? p->html : NULL;
   intomo_error err;
   intomo_audio audio;
   int rc = cli_check_outputs(take_options);
@@ -367,13 +369,14 @@ int cli_run_record(cli_options *o) {
   take_paths paths;
   int number = next_free_take(o, 1, &paths);
   if (!number) return cli_fail("%s: a take's file name would be too long%s", o->output, "");
-  const char *others[4] = {paths.output, paths.csv, paths.report, paths.plot};
-  for (int i = 0; i < 4; i++)
+  const char *others[5] = {paths.output, paths.csv, paths.report, paths.plot, paths.html};
+  for (int i = 0; i < 5; i++)
     if (strcmp(others[i], paths.wav) == 0)
       return cli_fail("%s: the take's audio is written there; give the outputs other names%s",
                       paths.wav, "");
-  const char *set[6] = {paths.output, paths.bin, paths.wav, paths.csv, paths.report, paths.plot};
-  for (int i = 0; i < 6; i++)
+  const char *set[7] = {paths.output, paths.bin, paths.wav, paths.csv, paths.report, paths.plot,
+                        paths.html};
+  for (int i = 0; i < 7; i++)
     if (check_writable_directory(set[i])) return 1;
   intomo_character character = {0};
   if (o->character && cli_load_character(o, &character)) return 1;
