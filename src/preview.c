@@ -8,8 +8,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <sndfile.h>
-
 #include "preview_assets.h"
 #include "text.h"
 
@@ -21,108 +19,8 @@
 static const char DATA_MARKER[] = "<!--INTOMO_DATA-->";
 /* The longest voice a page embeds, input seconds. */
 static const double MAX_AUDIO_S = 600.0;
-/* Vorbis VBR quality, 0 .. 1 (libsndfile's scale): a voice, not music. */
-static const double VORBIS_QUALITY = 0.4;
 
 const char *intomo_preview_three_version(void) { return INTOMO_THREE_VERSION; }
-
-/* --- a growing file in memory for libsndfile's virtual I/O --- */
-
-typedef struct memory_file {
-  unsigned char *data;
-  sf_count_t size_bytes, capacity_bytes, position_bytes;
-  int failed;
-} memory_file;
-
-static sf_count_t memory_length(void *user) { return ((memory_file *)user)->size_bytes; }
-
-static sf_count_t memory_seek(sf_count_t offset, int whence, void *user) {
-  memory_file *f = user;
-  sf_count_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? f->position_bytes : f->size_bytes;
-  if (offset < -base) return -1;
-  f->position_bytes = base + offset;
-  return f->position_bytes;
-}
-
-static sf_count_t memory_read(void *ptr, sf_count_t count, void *user) {
-  memory_file *f = user;
-  sf_count_t left = f->size_bytes - f->position_bytes;
-  if (left <= 0 || count <= 0) return 0;
-  if (count > left) count = left;
-  memcpy(ptr, f->data + f->position_bytes, (size_t)count);
-  f->position_bytes += count;
-  return count;
-}
-
-static sf_count_t memory_write(const void *ptr, sf_count_t count, void *user) {
-  memory_file *f = user;
-  if (f->failed || count < 0) return 0;
-  const sf_count_t end = f->position_bytes + count;
-  if (end > f->capacity_bytes) {
-    sf_count_t capacity = f->capacity_bytes * 2 + 65536;
-    if (capacity < end) capacity = end;
-    unsigned char *bigger = realloc(f->data, (size_t)capacity);
-    if (!bigger) {
-      f->failed = 1;
-      return 0;
-    }
-    f->data = bigger;
-    f->capacity_bytes = capacity;
-  }
-  if (f->position_bytes > f->size_bytes) /* a seek past the end: zeros between */
-    memset(f->data + f->size_bytes, 0, (size_t)(f->position_bytes - f->size_bytes));
-  memcpy(f->data + f->position_bytes, ptr, (size_t)count);
-  f->position_bytes = end;
-  if (end > f->size_bytes) f->size_bytes = end;
-  return count;
-}
-
-static sf_count_t memory_tell(void *user) { return ((memory_file *)user)->position_bytes; }
-
-/* Encodes frame_count frames from first_frame (either may lie outside the
- * audio: silence there) in `format` at the audio's rate. 0 on success. */
-static int encode_audio(const intomo_audio *audio, int64_t first_frame, int64_t frame_count,
-                        int format, memory_file *out) {
-  memset(out, 0, sizeof *out);
-  SF_INFO info = {0};
-  info.samplerate = (int)lround(audio->sample_rate_hz);
-  info.channels = 1;
-  info.format = format;
-  if (!sf_format_check(&info)) return 1;
-  SF_VIRTUAL_IO io = {memory_length, memory_seek, memory_read, memory_write, memory_tell};
-  SNDFILE *file = sf_open_virtual(&io, SFM_WRITE, &info, out);
-  if (!file) {
-    free(out->data);
-    memset(out, 0, sizeof *out);
-    return 1;
-  }
-  if ((format & SF_FORMAT_SUBMASK) == SF_FORMAT_VORBIS) {
-    double quality = VORBIS_QUALITY;
-    sf_command(file, SFC_SET_VBR_ENCODING_QUALITY, &quality, sizeof quality);
-  }
-  sf_command(file, SFC_SET_CLIPPING, NULL, SF_TRUE);
-  enum { BLOCK = 4096 };
-  float block[BLOCK];
-  int failed = 0;
-  for (int64_t done = 0; done < frame_count && !failed;) {
-    const int64_t n = frame_count - done < BLOCK ? frame_count - done : BLOCK;
-    for (int64_t i = 0; i < n; i++) {
-      const int64_t source = first_frame + done + i;
-      float value = source >= 0 && source < (int64_t)audio->frame_count
-                        ? audio->samples[source] : 0.0f;
-      block[i] = value > 1.0f ? 1.0f : value < -1.0f ? -1.0f : value;
-    }
-    if (sf_writef_float(file, block, n) != n) failed = 1;
-    done += n;
-  }
-  if (sf_close(file) != 0) failed = 1;
-  if (failed || out->failed || out->size_bytes == 0) {
-    free(out->data);
-    memset(out, 0, sizeof *out);
-    return 1;
-  }
-  return 0;
-}
 
 intomo_status intomo_preview_audio(const intomo_audio *audio, double start_s, double duration_s,
                                    intomo_bytes *compressed, const char **mime,
@@ -139,22 +37,31 @@ intomo_status intomo_preview_audio(const intomo_audio *audio, double start_s, do
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "preview audio: span from %g s for %g s is not one of 0 .. %g s",
                             start_s, duration_s, MAX_AUDIO_S);
-  const int64_t first = (int64_t)llround(start_s * audio->sample_rate_hz);
-  int64_t count = (int64_t)llround(duration_s * audio->sample_rate_hz);
+  const double rate_hz = round(audio->sample_rate_hz);
+  const int64_t first = (int64_t)llround(start_s * rate_hz);
+  size_t count = (size_t)llround(duration_s * rate_hz);
   if (count < 1) count = 1;
-  memory_file file;
-  const char *kind = "audio/ogg";
-  if (encode_audio(audio, first, count, SF_FORMAT_OGG | SF_FORMAT_VORBIS, &file) != 0) {
-    kind = "audio/flac";
-    if (encode_audio(audio, first, count, SF_FORMAT_FLAC | SF_FORMAT_PCM_16, &file) != 0)
-      return intomo_error_set(err, INTOMO_ERR_INTERNAL,
-                              "preview audio: libsndfile could not encode %g Hz audio as Ogg "
-                              "Vorbis or FLAC", audio->sample_rate_hz);
+  int16_t *samples = malloc(count * sizeof *samples);
+  if (!samples) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "preview audio: out of memory");
+  for (size_t i = 0; i < count; i++) {
+    const int64_t source = first + (int64_t)i;
+    const float value = source >= 0 && source < (int64_t)audio->frame_count
+                            ? audio->samples[source] : 0.0f;
+    const float clipped = value > 1.0f ? 1.0f : value < -1.0f ? -1.0f : value;
+    samples[i] = (int16_t)lrintf(clipped * 32767.0f);
   }
-  compressed->data = file.data;
-  compressed->size = (size_t)file.size_bytes;
-  *mime = kind;
-  return INTOMO_OK;
+  *mime = "audio/ogg";
+  intomo_status status =
+      intomo_audio_encode_memory(samples, count, rate_hz, INTOMO_ENCODING_OGG_VORBIS, compressed,
+                                 NULL);
+  if (status != INTOMO_OK) { /* a rate the Vorbis encoder refuses */
+    *mime = "audio/flac";
+    status = intomo_audio_encode_memory(samples, count, rate_hz, INTOMO_ENCODING_FLAC, compressed,
+                                        err);
+  }
+  free(samples);
+  if (status != INTOMO_OK) *mime = NULL;
+  return status;
 }
 
 /* --- the page's data as JSON --- */

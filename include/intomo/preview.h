@@ -46,7 +46,8 @@ intomo_status intomo_preview_html(const intomo_preview_inputs *inputs, intomo_by
 
 /* The audio from start_s for duration_s seconds (input seconds; silence
  * where that lies outside the audio) compressed in memory: Ogg Vorbis, or
- * FLAC when the Vorbis encoder refuses the rate. *mime is set to a static
+ * FLAC when the Vorbis encoder refuses the rate (both through
+ * intomo_audio_encode_memory, decode.h, at 16 bits). *mime is set to a static
  * "audio/ogg" or "audio/flac". duration_s must be > 0 and at most 600 s.
  * The caller owns *compressed (intomo_bytes_destroy). */
 intomo_status intomo_preview_audio(const intomo_audio *audio, double start_s, double duration_s,
