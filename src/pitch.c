@@ -6,6 +6,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 /* Candidates: dips of the normalised difference below this are kept. */
 static const double CANDIDATE_CEILING = 0.6;
 /* Path costs, on the scale of the normalised difference (0 = periodic), per
@@ -20,6 +24,132 @@ static const double OCTAVE_COST = 0.04;
 static const double OCTAVE_JUMP_COST = 0.35;
 static const double VOICING_SWITCH_COST = 0.10;
 static const double LEVEL_FLOOR_DB = -120.0;
+
+/* --- the coarse rate ------------------------------------------------------
+ *
+ * The F0 search runs on the input low-passed and decimated by an integer
+ * factor to at least ANALYSIS_RATE_MIN_HZ (11.025 kHz from 44.1 kHz): the
+ * difference function of a voice is shaped by its harmonics below a few kHz,
+ * and the FFTs per frame shrink by the factor (the search was three quarters
+ * of `intomo fit`'s instructions at 44.1 kHz). The factor also keeps at least
+ * ANALYSIS_HARMONICS harmonics of the highest F0 searched below the
+ * decimated Nyquist frequency. Each lag the path keeps is then refined on the
+ * full-rate difference function (intomo_pitch_refine_hz), so the lag
+ * resolution stays the input's. */
+static const double ANALYSIS_RATE_MIN_HZ = 11000.0;
+static const double ANALYSIS_HARMONICS = 5.0;
+/* The anti-alias filter, in fractions of the decimated rate: flat to
+ * PASS_EDGE, at least STOP_DB down from STOP_EDGE (what lies between folds
+ * onto 0.45 .. 0.5 of the decimated rate, above the pass band). */
+static const double FILTER_PASS_EDGE = 0.40;
+static const double FILTER_STOP_EDGE = 0.55;
+static const double FILTER_STOP_DB = 70.0;
+
+/* Partial sums in the inner loops (see decimate). */
+enum { LANES = 8 };
+
+static size_t decimation_factor(double rate_hz, double f0_max_hz) {
+  const double least_hz = fmax(ANALYSIS_RATE_MIN_HZ, 2.0 * ANALYSIS_HARMONICS * f0_max_hz);
+  const double factor = floor(rate_hz / least_hz);
+  return factor >= 2.0 ? (size_t)factor : 1;
+}
+
+/* The modified Bessel function I0 (its power series; x <= 20 here). */
+static double bessel_i0(double x) {
+  double sum = 1.0, term = 1.0;
+  for (int k = 1; k < 50 && term > 1e-12 * sum; k++) {
+    const double half = 0.5 * x / (double)k;
+    term *= half * half;
+    sum += term;
+  }
+  return sum;
+}
+
+/* samples low-passed (a Kaiser-windowed sinc with the edges above, unit gain
+ * at DC, zero phase) and kept at every factor-th sample: output m is the
+ * filtered input at sample m * factor. NULL when out of memory. */
+static float *decimate(const float *samples, size_t count, size_t factor, size_t *out_count) {
+  const double transition = (FILTER_STOP_EDGE - FILTER_PASS_EDGE) / (double)factor;
+  const double cutoff = 0.5 * (FILTER_PASS_EDGE + FILTER_STOP_EDGE) / (double)factor;
+  const double beta = 0.1102 * (FILTER_STOP_DB - 8.7);
+  const double order = (FILTER_STOP_DB - 7.95) / (2.285 * 2.0 * M_PI * transition);
+  const size_t half = (size_t)ceil(0.5 * order);
+  /* 2 half + 1 taps, zero-padded to whole lanes */
+  const size_t taps = (2 * half + 1 + LANES - 1) / LANES * LANES;
+  float *h = calloc(taps, sizeof(float));
+  *out_count = (count + factor - 1) / factor;
+  float *out = malloc(*out_count * sizeof(float));
+  if (!h || !out) {
+    free(h);
+    free(out);
+    return NULL;
+  }
+  double sum = 0.0;
+  for (size_t k = 0; k <= 2 * half; k++) {
+    const double u = (double)k - (double)half;
+    const double x = 2.0 * cutoff * u;
+    const double sinc = u == 0.0 ? 1.0 : sin(M_PI * x) / (M_PI * x);
+    const double r = u / (double)half;
+    const double tap = sinc * bessel_i0(beta * sqrt(fmax(0.0, 1.0 - r * r)));
+    h[k] = (float)tap;
+    sum += tap;
+  }
+  for (size_t k = 0; k <= 2 * half; k++) h[k] = (float)(h[k] / sum);
+  for (size_t m = 0; m < *out_count; m++) {
+    const long long first = (long long)(m * factor) - (long long)half;
+    if (first >= 0 && (size_t)first + taps <= count) {
+      /* LANES independent partial sums: no serial chain of adds, and the
+       * compiler vectorises the lanes (float adds are not reassociated) */
+      const float *x = samples + first;
+      float lane[LANES] = {0.0f};
+      for (size_t k = 0; k < taps; k += LANES)
+        for (size_t l = 0; l < LANES; l++) lane[l] += h[k + l] * x[k + l];
+      float sum_out = 0.0f;
+      for (size_t l = 0; l < LANES; l++) sum_out += lane[l];
+      out[m] = sum_out;
+    } else { /* near the ends: zeros outside the signal */
+      float s = 0.0f;
+      for (size_t k = 0; k < taps; k++) {
+        const long long i = first + (long long)k;
+        if (i >= 0 && (size_t)i < count) s += h[k] * samples[i];
+      }
+      out[m] = s;
+    }
+  }
+  free(h);
+  return out;
+}
+
+/* The raw difference d(tau) = sum_{j<W} (x_{start+j} - x_{start+j+tau})^2 at
+ * the full rate, zeros outside the signal. */
+static double difference_at(const float *x, size_t count, long long start, size_t window,
+                            long long tau) {
+  if (start >= 0 && tau >= 0 && (size_t)start + window + (size_t)tau <= count) {
+    const float *a = x + start, *b = x + start + tau;
+    double lane[LANES] = {0.0};
+    size_t j = 0;
+    for (; j + LANES <= window; j += LANES)
+      for (size_t l = 0; l < LANES; l++) {
+        const double e = (double)a[j + l] - b[j + l];
+        lane[l] += e * e;
+      }
+    double sum = 0.0;
+    for (; j < window; j++) {
+      const double e = (double)a[j] - b[j];
+      sum += e * e;
+    }
+    for (size_t l = 0; l < LANES; l++) sum += lane[l];
+    return sum;
+  }
+  double s0 = 0.0;
+  for (size_t j = 0; j < window; j++) {
+    const long long i = start + (long long)j, k = i + tau;
+    const double a = i >= 0 && (size_t)i < count ? x[i] : 0.0;
+    const double b = k >= 0 && (size_t)k < count ? x[k] : 0.0;
+    s0 += (a - b) * (a - b);
+  }
+  return s0;
+}
 
 typedef struct yin_state {
   size_t window;       /* integration length W, samples */
@@ -48,6 +178,19 @@ static void yin_destroy(yin_state *y) {
   memset(y, 0, sizeof *y);
 }
 
+/* The smallest even length >= n with no prime factor above 5 (kissfft's
+ * fast radices): the correlation needs n >= W + lag_max, and 384 for the
+ * 371 samples of a 60 Hz frame at 11 kHz is cheaper than 512. */
+static size_t fft_size_at_least(size_t n) {
+  for (size_t size = n + (n % 2);; size += 2) {
+    size_t rest = size;
+    while (rest % 2 == 0) rest /= 2;
+    while (rest % 3 == 0) rest /= 3;
+    while (rest % 5 == 0) rest /= 5;
+    if (rest == 1) return size;
+  }
+}
+
 static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, double f0_max_hz) {
   memset(y, 0, sizeof *y);
   y->lag_min = (size_t)floor(sample_rate_hz / f0_max_hz);
@@ -55,8 +198,7 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
   y->lag_max = (size_t)ceil(sample_rate_hz / f0_min_hz) + 1;
   y->window = y->lag_max;
   y->frame_length = y->window + y->lag_max + 1;
-  y->fft_size = 2;
-  while (y->fft_size < y->frame_length) y->fft_size *= 2;
+  y->fft_size = fft_size_at_least(y->frame_length);
   y->forward = kiss_fftr_alloc((int)y->fft_size, 0, NULL, NULL);
   y->inverse = kiss_fftr_alloc((int)y->fft_size, 1, NULL, NULL);
   y->a = calloc(y->fft_size, sizeof(float));
@@ -117,32 +259,59 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
 }
 
 /* The dips of d' in [lag_min, lag_max): local minima below the ceiling, the
- * deepest `capacity` of them (the global minimum if none qualifies). Each
- * lag is refined by parabolic interpolation of the raw difference d around
- * the dip (YIN's step 5: d' is tilted by its normalisation, which biases the
- * refined lag), and its aperiodicity is d' at the dip. Returns the count. */
-static size_t yin_candidates(const yin_state *y, double sample_rate_hz,
+ * `capacity` of them that the path would find cheapest (aperiodicity plus
+ * OCTAVE_COST per octave down, as candidate_cost: of equally deep dips at a
+ * period and its multiples the period stays; the global minimum if none
+ * qualifies). Each lag is refined by parabolic interpolation of the raw
+ * difference d around the dip (YIN's step 5: d' is tilted by its
+ * normalisation, which biases the refined lag). Its aperiodicity is d' at
+ * the dip as a grid `fine_steps` times finer than the search's would read it
+ * (below; fine_steps = 1: d' at the dip). Returns the count. */
+static size_t yin_candidates(const yin_state *y, double sample_rate_hz, size_t fine_steps,
                              intomo_pitch_candidate *out, size_t capacity) {
   size_t count = 0;
   size_t deepest = y->lag_min;
+  double cost[INTOMO_PITCH_MAX_CANDIDATES];
   for (size_t tau = y->lag_min; tau < y->lag_max; tau++) {
     const double c = y->cmnd[tau];
     if (c < y->cmnd[deepest]) deepest = tau;
     int dip = c < y->cmnd[tau - 1] && c <= y->cmnd[tau + 1];
-    if (!dip || c >= CANDIDATE_CEILING) continue;
+    if (!dip) continue;
     const double *d = y->difference;
     double shift = 0.0, denominator = d[tau - 1] - 2.0 * d[tau] + d[tau + 1];
     if (denominator > 0.0) shift = 0.5 * (d[tau - 1] - d[tau + 1]) / denominator;
     if (shift > 0.5) shift = 0.5;
     if (shift < -0.5) shift = -0.5;
-    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift), c};
+    /* On the coarse grid of the decimated search the bottom of a dip lies up
+     * to half a sample from tau, where the upper harmonics are far out of
+     * phase: at 565 Hz and 11 kHz d' read at tau was 10 times what the full
+     * rate's grid read, and the true F0 lost its place among the candidates.
+     * So d' is read off the parabola through d'(tau - 1 .. tau + 1) at the
+     * point of the full rate's grid nearest to the parabola's bottom, where
+     * the full-rate search read it. */
+    double aperiodicity = c;
+    const double *n = y->cmnd;
+    const double curvature = n[tau - 1] - 2.0 * c + n[tau + 1];
+    if (fine_steps > 1 && curvature > 0.0) {
+      const double slope = 0.5 * (n[tau + 1] - n[tau - 1]);
+      const double bottom = fmin(0.5, fmax(-0.5, -slope / curvature));
+      const double nearest = round(bottom * (double)fine_steps) / (double)fine_steps;
+      aperiodicity = fmax(0.0, c + slope * nearest + 0.5 * curvature * nearest * nearest);
+    }
+    if (aperiodicity >= CANDIDATE_CEILING) continue;
+    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift), aperiodicity};
+    const double candidate_cost_here = aperiodicity + OCTAVE_COST * log2((double)tau + shift);
     if (count < capacity) {
+      cost[count] = candidate_cost_here;
       out[count++] = candidate;
     } else {
       size_t worst = 0;
       for (size_t k = 1; k < count; k++)
-        if (out[k].aperiodicity > out[worst].aperiodicity) worst = k;
-      if (candidate.aperiodicity < out[worst].aperiodicity) out[worst] = candidate;
+        if (cost[k] > cost[worst]) worst = k;
+      if (candidate_cost_here < cost[worst]) {
+        out[worst] = candidate;
+        cost[worst] = candidate_cost_here;
+      }
     }
   }
   if (count == 0) {
@@ -161,6 +330,7 @@ void intomo_pitch_destroy(intomo_pitch_track *t) {
   free(t->voiced);
   free(t->candidates);
   free(t->candidate_count);
+  free(t->frame_start);
   memset(t, 0, sizeof *t);
 }
 
@@ -414,6 +584,64 @@ static intomo_status fix_jumps(intomo_pitch_track *t, const intomo_pitch_setting
   return INTOMO_OK;
 }
 
+/* The sum of squares of samples[start .. start + n), zeros outside the signal. */
+static double energy(const float *samples, size_t count, long long start, size_t n) {
+  long long lo = start < 0 ? 0 : start, hi = start + (long long)n;
+  if (hi > (long long)count) hi = (long long)count;
+  if (hi <= lo) return 0.0;
+  const float *x = samples + lo;
+  const size_t m = (size_t)(hi - lo);
+  double lane[LANES] = {0.0};
+  size_t j = 0;
+  for (; j + LANES <= m; j += LANES)
+    for (size_t l = 0; l < LANES; l++) lane[l] += (double)x[j + l] * x[j + l];
+  double sum = 0.0;
+  for (; j < m; j++) sum += (double)x[j] * x[j];
+  for (size_t l = 0; l < LANES; l++) sum += lane[l];
+  return sum;
+}
+
+/* The lag of the dip of the full-rate difference function nearest to
+ * lag_estimate (walking downhill at most one decimation step from its
+ * rounding), refined by parabolic interpolation as the search does. */
+static double refine_lag(const intomo_pitch_track *t, const float *samples, size_t count,
+                         long long start, double lag_estimate) {
+  const long long lo = (long long)t->lag_min, hi = (long long)t->lag_max;
+  long long lag = llround(lag_estimate);
+  if (lag < lo + 1) lag = lo + 1;
+  if (lag > hi - 1) lag = hi - 1;
+  double before = difference_at(samples, count, start, t->window, lag - 1);
+  double here = difference_at(samples, count, start, t->window, lag);
+  double after = difference_at(samples, count, start, t->window, lag + 1);
+  for (size_t step = 0; step < t->decimation; step++) {
+    if (before < here && before <= after && lag - 1 > lo) {
+      lag--;
+      after = here;
+      here = before;
+      before = difference_at(samples, count, start, t->window, lag - 1);
+    } else if (after < here && lag + 1 < hi) {
+      lag++;
+      before = here;
+      here = after;
+      after = difference_at(samples, count, start, t->window, lag + 1);
+    } else {
+      break;
+    }
+  }
+  double shift = 0.0, denominator = before - 2.0 * here + after;
+  if (denominator > 0.0) shift = 0.5 * (before - after) / denominator;
+  if (shift > 0.5) shift = 0.5;
+  if (shift < -0.5) shift = -0.5;
+  return (double)lag + shift;
+}
+
+double intomo_pitch_refine_hz(const intomo_pitch_track *t, const float *samples, size_t count,
+                              size_t frame, double f0_hz) {
+  if (t->decimation <= 1 || !(f0_hz > 0.0) || frame >= t->frame_count) return f0_hz;
+  return t->sample_rate_hz /
+         refine_lag(t, samples, count, t->frame_start[frame], t->sample_rate_hz / f0_hz);
+}
+
 intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
                                const intomo_pitch_settings *s, size_t frame_count,
                                intomo_pitch_track *t, intomo_error *err) {
@@ -425,48 +653,64 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
   t->voiced = calloc(frame_count, 1);
   t->candidates = calloc(frame_count * INTOMO_PITCH_MAX_CANDIDATES, sizeof(intomo_pitch_candidate));
   t->candidate_count = calloc(frame_count, 1);
+  t->frame_start = calloc(frame_count, sizeof(long long));
+  t->sample_rate_hz = rate;
+  t->decimation = decimation_factor(rate, s->f0_max_hz);
+  const size_t q = t->decimation;
+  const double search_rate = rate / (double)q;
+  size_t search_count = count;
+  float *decimated = q > 1 ? decimate(samples, count, q, &search_count) : NULL;
+  const float *search = q > 1 ? decimated : samples;
   yin_state y;
-  int have_yin = yin_create(&y, rate, s->f0_min_hz, s->f0_max_hz);
+  int have_yin = yin_create(&y, search_rate, s->f0_min_hz, s->f0_max_hz);
   if (!have_yin || !t->f0_hz || !t->aperiodicity || !t->level_db || !t->voiced ||
-      !t->candidates || !t->candidate_count) {
+      !t->candidates || !t->candidate_count || !t->frame_start || (q > 1 && !decimated)) {
     if (have_yin) yin_destroy(&y);
+    free(decimated);
     intomo_pitch_destroy(t);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch tracker");
   }
+  t->window = y.window * q;
+  t->lag_min = (size_t)floor(rate / s->f0_max_hz);
+  if (t->lag_min < 2) t->lag_min = 2;
+  t->lag_max = y.lag_max * q;
   /* The products x_j x_{j+tau} of lag tau span W + tau samples from the frame
    * start: the frame is placed so that this span is centred on the frame time
    * for the lag of the previous frame's best candidate (the longest lag when
    * that was aperiodic), so F0 is not read early on a rise or late on a fall. */
   double lag_guess = (double)y.lag_max;
-  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)y.window / rate) * rate);
+  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)t->window / rate) * rate);
   double peak_db = LEVEL_FLOOR_DB;
   for (size_t i = 0; i < frame_count; i++) {
-    long long centre = llround((double)i * s->hop_s * rate);
-    yin_difference(&y, samples, count, centre - llround(0.5 * ((double)y.window + lag_guess)));
+    const long long centre_search = llround((double)i * s->hop_s * search_rate);
+    const long long start = centre_search - llround(0.5 * ((double)y.window + lag_guess));
+    t->frame_start[i] = start * (long long)q;
+    yin_difference(&y, search, search_count, start);
     intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
-    size_t k = yin_candidates(&y, rate, c, INTOMO_PITCH_MAX_CANDIDATES);
+    size_t k = yin_candidates(&y, search_rate, q, c, INTOMO_PITCH_MAX_CANDIDATES);
     t->candidate_count[i] = (unsigned char)k;
     size_t best = 0;
     const double highest = highest_f0(c, k);
     for (size_t a = 1; a < k; a++)
       if (candidate_cost(&c[a], highest) < candidate_cost(&c[best], highest)) best = a;
-    lag_guess = c[best].aperiodicity < s->voicing_threshold ? rate / c[best].f0_hz
+    lag_guess = c[best].aperiodicity < s->voicing_threshold ? search_rate / c[best].f0_hz
                                                             : (double)y.lag_max;
-    double sum = 0.0;
-    size_t n = 0;
-    for (long long j = centre - (long long)level_half; j <= centre + (long long)level_half; j++) {
-      if (j >= 0 && (size_t)j < count) sum += (double)samples[j] * samples[j];
-      n++;
-    }
-    double rms = sqrt(sum / (double)n);
+    /* the level at the full rate */
+    const long long centre = llround((double)i * s->hop_s * rate);
+    const size_t n = 2 * level_half + 1;
+    double rms = sqrt(energy(samples, count, centre - (long long)level_half, n) / (double)n);
     double db = rms > 0.0 ? 20.0 * log10(rms) : LEVEL_FLOOR_DB;
     t->level_db[i] = db < LEVEL_FLOOR_DB ? LEVEL_FLOOR_DB : db;
     peak_db = fmax(peak_db, t->level_db[i]);
   }
   yin_destroy(&y);
+  free(decimated);
   t->gate_db = fmax(peak_db - s->silence_below_peak_db, s->silence_absolute_db);
   intomo_status status = viterbi(t, s, err);
   if (status == INTOMO_OK) status = fix_jumps(t, s, err);
+  if (status == INTOMO_OK) /* the path's lags at the full rate's resolution */
+    for (size_t i = 0; i < frame_count; i++)
+      if (t->voiced[i]) t->f0_hz[i] = intomo_pitch_refine_hz(t, samples, count, i, t->f0_hz[i]);
   if (status != INTOMO_OK) intomo_pitch_destroy(t);
   return status;
 }
