@@ -209,11 +209,10 @@ void intomo_contour_options_resolve(const intomo_contour_options *given,
  * and seldom win the path: the motion would start late and end early. Up to
  * EDGE_FRAMES frames beyond an end of the voice join it when they are above
  * the level gate and have a loosely periodic candidate (aperiodicity below
- * EDGE_APERIODICITY) within EDGE_SEMITONES of the voiced frame next to them;
- * that candidate's F0 is refined at the full rate as the path's is.
+ * EDGE_APERIODICITY) within EDGE_SEMITONES of the voiced frame next to them.
  * Returns the new end frame. */
-static size_t extend_edge(intomo_contour *c, const intomo_pitch_track *t, const intomo_audio *audio,
-                          unsigned char *voiced, size_t edge, int step) {
+static size_t extend_edge(intomo_contour *c, const intomo_pitch_track *t, unsigned char *voiced,
+                          size_t edge, int step) {
   for (int k = 0; k < EDGE_FRAMES; k++) {
     if ((step < 0 && edge == 0) || (step > 0 && edge + 1 >= t->frame_count)) break;
     size_t next = step < 0 ? edge - 1 : edge + 1;
@@ -229,8 +228,7 @@ static size_t extend_edge(intomo_contour *c, const intomo_pitch_track *t, const 
       }
     }
     if (chosen == t->candidate_count[next]) break;
-    c->f0_hz[next] =
-        intomo_pitch_refine_hz(t, audio->samples, audio->frame_count, next, cand[chosen].f0_hz);
+    c->f0_hz[next] = cand[chosen].f0_hz;
     voiced[next] = 1;
     edge = next;
   }
@@ -375,8 +373,8 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
   size_t first, last;
   active_region(voiced, frame_count, (size_t)llround(o.max_gap_s / o.hop_s), o.longest_stretch, &first,
                 &last);
-  first = extend_edge(out, &track, audio, voiced, first, -1);
-  last = extend_edge(out, &track, audio, voiced, last, +1);
+  first = extend_edge(out, &track, voiced, first, -1);
+  last = extend_edge(out, &track, voiced, last, +1);
   out->active_first = first;
   out->active_last = last;
 

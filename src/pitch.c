@@ -12,6 +12,11 @@
 
 /* Candidates: dips of the normalised difference below this are kept. */
 static const double CANDIDATE_CEILING = 0.6;
+/* The decimated search proposes dips up to this ceiling (the full-rate d'
+ * of a dip can lie below the decimated one's; and where no dip is below
+ * CANDIDATE_CEILING the least aperiodic proposal stands in, as the global
+ * minimum did in the full-rate search). */
+static const double PROPOSAL_CEILING = 0.9;
 /* Path costs, on the scale of the normalised difference (0 = periodic), per
  * 10 ms of hop: a candidate costs its aperiodicity plus OCTAVE_COST per octave
  * below the frame's highest candidate (so that of equally good dips at a period and its
@@ -118,37 +123,6 @@ static float *decimate(const float *samples, size_t count, size_t factor, size_t
   }
   free(h);
   return out;
-}
-
-/* The raw difference d(tau) = sum_{j<W} (x_{start+j} - x_{start+j+tau})^2 at
- * the full rate, zeros outside the signal. */
-static double difference_at(const float *x, size_t count, long long start, size_t window,
-                            long long tau) {
-  if (start >= 0 && tau >= 0 && (size_t)start + window + (size_t)tau <= count) {
-    const float *a = x + start, *b = x + start + tau;
-    double lane[LANES] = {0.0};
-    size_t j = 0;
-    for (; j + LANES <= window; j += LANES)
-      for (size_t l = 0; l < LANES; l++) {
-        const double e = (double)a[j + l] - b[j + l];
-        lane[l] += e * e;
-      }
-    double sum = 0.0;
-    for (; j < window; j++) {
-      const double e = (double)a[j] - b[j];
-      sum += e * e;
-    }
-    for (size_t l = 0; l < LANES; l++) sum += lane[l];
-    return sum;
-  }
-  double s0 = 0.0;
-  for (size_t j = 0; j < window; j++) {
-    const long long i = start + (long long)j, k = i + tau;
-    const double a = i >= 0 && (size_t)i < count ? x[i] : 0.0;
-    const double b = k >= 0 && (size_t)k < count ? x[k] : 0.0;
-    s0 += (a - b) * (a - b);
-  }
-  return s0;
 }
 
 typedef struct yin_state {
@@ -266,9 +240,11 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
  * difference d around the dip (YIN's step 5: d' is tilted by its
  * normalisation, which biases the refined lag). Its aperiodicity is d' at
  * the dip as a grid `fine_steps` times finer than the search's would read it
- * (below; fine_steps = 1: d' at the dip). Returns the count. */
+ * (below; fine_steps = 1: d' at the dip). Returns the count; *deepest_lag
+ * gets the lag of the global minimum of d'. */
 static size_t yin_candidates(const yin_state *y, double sample_rate_hz, size_t fine_steps,
-                             intomo_pitch_candidate *out, size_t capacity) {
+                             intomo_pitch_candidate *out, size_t capacity, size_t *deepest_lag) {
+  const double ceiling = fine_steps > 1 ? PROPOSAL_CEILING : CANDIDATE_CEILING;
   size_t count = 0;
   size_t deepest = y->lag_min;
   double cost[INTOMO_PITCH_MAX_CANDIDATES];
@@ -298,7 +274,7 @@ static size_t yin_candidates(const yin_state *y, double sample_rate_hz, size_t f
       const double nearest = round(bottom * (double)fine_steps) / (double)fine_steps;
       aperiodicity = fmax(0.0, c + slope * nearest + 0.5 * curvature * nearest * nearest);
     }
-    if (aperiodicity >= CANDIDATE_CEILING) continue;
+    if (aperiodicity >= ceiling) continue;
     intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift), aperiodicity};
     const double candidate_cost_here = aperiodicity + OCTAVE_COST * log2((double)tau + shift);
     if (count < capacity) {
@@ -314,6 +290,7 @@ static size_t yin_candidates(const yin_state *y, double sample_rate_hz, size_t f
       }
     }
   }
+  *deepest_lag = deepest;
   if (count == 0) {
     out[0].f0_hz = sample_rate_hz / (double)deepest;
     out[0].aperiodicity = y->cmnd[deepest];
@@ -330,7 +307,6 @@ void intomo_pitch_destroy(intomo_pitch_track *t) {
   free(t->voiced);
   free(t->candidates);
   free(t->candidate_count);
-  free(t->frame_start);
   memset(t, 0, sizeof *t);
 }
 
@@ -601,45 +577,178 @@ static double energy(const float *samples, size_t count, long long start, size_t
   return sum;
 }
 
-/* The lag of the dip of the full-rate difference function nearest to
- * lag_estimate (walking downhill at most one decimation step from its
- * rounding), refined by parabolic interpolation as the search does. */
-static double refine_lag(const intomo_pitch_track *t, const float *samples, size_t count,
-                         long long start, double lag_estimate) {
-  const long long lo = (long long)t->lag_min, hi = (long long)t->lag_max;
+/* --- the candidates at the full rate ---------------------------------------
+ *
+ * The decimated search proposes the lags; each candidate is then read where
+ * the full-rate search read it: at the dip of the full-rate d' nearest to the
+ * proposed lag, its aperiodicity d' there and its lag refined on the raw d.
+ * So the aperiodicities that the path and the voicing decision weigh are the
+ * full band's (a low-passed breathy voice looks more periodic than it is:
+ * reading them at 11 kHz voiced more frames that Praat calls unvoiced). One
+ * d(tau) costs W products, and d' needs sum_{j<=tau} d(j) =
+ * tau E_0 + sum_j E_j - 2 sum_j r(j), which prefix sums of the frame and of
+ * its squares give in W + tau operations: a handful of lags per candidate,
+ * not the whole function. */
+typedef struct full_frame {
+  size_t window, lag_min, lag_max, span; /* span = window + lag_max + 2 */
+  float *x;                              /* the frame, zeros outside the signal */
+  double *sum, *square;                  /* prefix sums of x and x^2, span + 1 */
+} full_frame;
+
+static void full_frame_destroy(full_frame *f) {
+  free(f->x);
+  free(f->sum);
+  free(f->square);
+  memset(f, 0, sizeof *f);
+}
+
+static int full_frame_create(full_frame *f, size_t window, size_t lag_min, size_t lag_max) {
+  memset(f, 0, sizeof *f);
+  f->window = window;
+  f->lag_min = lag_min;
+  f->lag_max = lag_max;
+  f->span = window + lag_max + 2;
+  f->x = calloc(f->span + LANES, sizeof(float));
+  f->sum = calloc(f->span + 1, sizeof(double));
+  f->square = calloc(f->span + 1, sizeof(double));
+  if (!f->x || !f->sum || !f->square) {
+    full_frame_destroy(f);
+    return 0;
+  }
+  return 1;
+}
+
+static void full_frame_load(full_frame *f, const float *samples, size_t count, long long start) {
+  for (size_t j = 0; j < f->span; j++) {
+    const long long i = start + (long long)j;
+    f->x[j] = i >= 0 && (size_t)i < count ? samples[i] : 0.0f;
+  }
+  f->sum[0] = f->square[0] = 0.0;
+  for (size_t j = 0; j < f->span; j++) {
+    f->sum[j + 1] = f->sum[j] + f->x[j];
+    f->square[j + 1] = f->square[j] + (double)f->x[j] * f->x[j];
+  }
+}
+
+/* d(tau) = sum_{j<W} (x_j - x_{j+tau})^2, tau + W < span. */
+static double full_difference(const full_frame *f, size_t tau) {
+  const float *a = f->x, *b = f->x + tau;
+  double lane[LANES] = {0.0};
+  size_t j = 0;
+  for (; j + LANES <= f->window; j += LANES)
+    for (size_t l = 0; l < LANES; l++) {
+      const double e = (double)a[j + l] - b[j + l];
+      lane[l] += e * e;
+    }
+  double sum = 0.0;
+  for (; j < f->window; j++) {
+    const double e = (double)a[j] - b[j];
+    sum += e * e;
+  }
+  for (size_t l = 0; l < LANES; l++) sum += lane[l];
+  return sum;
+}
+
+/* sum_{j=1..tau} d(j). */
+static double full_cumulative(const full_frame *f, size_t tau) {
+  const size_t W = f->window;
+  double energies = 0.0;
+  for (size_t j = 1; j <= tau; j++) energies += f->square[j + W] - f->square[j];
+  const double *S = f->sum;
+  double lane[LANES] = {0.0};
+  size_t i = 0;
+  for (; i + LANES <= W; i += LANES)
+    for (size_t l = 0; l < LANES; l++)
+      lane[l] += (double)f->x[i + l] * (S[i + l + tau + 1] - S[i + l + 1]);
+  double correlations = 0.0;
+  for (; i < W; i++) correlations += (double)f->x[i] * (S[i + tau + 1] - S[i + 1]);
+  for (size_t l = 0; l < LANES; l++) correlations += lane[l];
+  return fmax(0.0, (double)tau * f->square[W] + energies - 2.0 * correlations);
+}
+
+/* The candidate at the dip of the full-rate d' nearest to lag_estimate:
+ * from its rounding, downhill at most `steps` lags, within lag_min + 1 ..
+ * lag_max - 1 (the full-rate search's range); d' at the dip, and the lag
+ * refined by parabolic interpolation of d, as yin_candidates does. */
+static intomo_pitch_candidate full_candidate(const full_frame *f, double rate_hz,
+                                             double lag_estimate, size_t steps) {
+  const long long lo = (long long)f->lag_min + 1, hi = (long long)f->lag_max - 1;
   long long lag = llround(lag_estimate);
-  if (lag < lo + 1) lag = lo + 1;
-  if (lag > hi - 1) lag = hi - 1;
-  double before = difference_at(samples, count, start, t->window, lag - 1);
-  double here = difference_at(samples, count, start, t->window, lag);
-  double after = difference_at(samples, count, start, t->window, lag + 1);
-  for (size_t step = 0; step < t->decimation; step++) {
-    if (before < here && before <= after && lag - 1 > lo) {
+  if (lag < lo) lag = lo;
+  if (lag > hi) lag = hi;
+  /* d and the cumulative sum at lag - 1, lag, lag + 1 */
+  double d_before = full_difference(f, (size_t)lag - 1);
+  double d_here = full_difference(f, (size_t)lag);
+  double d_after = full_difference(f, (size_t)lag + 1);
+  double c_before = full_cumulative(f, (size_t)lag - 1);
+  double c_here = c_before + d_here, c_after = c_here + d_after;
+#define NORMALISED(d, c, t) ((c) > 0.0 ? (d) * (double)(t) / (c) : 1.0)
+  for (size_t step = 0; step < steps; step++) {
+    const double n_before = NORMALISED(d_before, c_before, lag - 1);
+    const double n_here = NORMALISED(d_here, c_here, lag);
+    const double n_after = NORMALISED(d_after, c_after, lag + 1);
+    if (n_before < n_here && n_before <= n_after && lag - 1 > lo) {
       lag--;
-      after = here;
-      here = before;
-      before = difference_at(samples, count, start, t->window, lag - 1);
-    } else if (after < here && lag + 1 < hi) {
+      d_after = d_here;
+      c_after = c_here;
+      d_here = d_before;
+      c_here = c_before;
+      c_before = c_here - d_here;
+      d_before = full_difference(f, (size_t)lag - 1);
+    } else if (n_after < n_here && lag + 1 < hi) {
       lag++;
-      before = here;
-      here = after;
-      after = difference_at(samples, count, start, t->window, lag + 1);
+      d_before = d_here;
+      c_before = c_here;
+      d_here = d_after;
+      c_here = c_after;
+      d_after = full_difference(f, (size_t)lag + 1);
+      c_after = c_here + d_after;
     } else {
       break;
     }
   }
-  double shift = 0.0, denominator = before - 2.0 * here + after;
-  if (denominator > 0.0) shift = 0.5 * (before - after) / denominator;
+  double shift = 0.0, denominator = d_before - 2.0 * d_here + d_after;
+  if (denominator > 0.0) shift = 0.5 * (d_before - d_after) / denominator;
   if (shift > 0.5) shift = 0.5;
   if (shift < -0.5) shift = -0.5;
-  return (double)lag + shift;
+  intomo_pitch_candidate candidate = {rate_hz / ((double)lag + shift),
+                                      NORMALISED(d_here, c_here, lag)};
+#undef NORMALISED
+  return candidate;
 }
 
-double intomo_pitch_refine_hz(const intomo_pitch_track *t, const float *samples, size_t count,
-                              size_t frame, double f0_hz) {
-  if (t->decimation <= 1 || !(f0_hz > 0.0) || frame >= t->frame_count) return f0_hz;
-  return t->sample_rate_hz /
-         refine_lag(t, samples, count, t->frame_start[frame], t->sample_rate_hz / f0_hz);
+/* Where no candidate is below the ceiling, the full-rate search's stand-in
+ * was the global minimum of d', which in a noisy frame is any of many
+ * shallow dips: the least d' over every lag within `half` of lag_centre,
+ * read as full_candidate reads a dip. */
+static intomo_pitch_candidate full_scan(const full_frame *f, double rate_hz, double lag_centre,
+                                        size_t half) {
+  enum { MOST = 2 * 32 + 3 };
+  const long long lo = (long long)f->lag_min + 1, hi = (long long)f->lag_max - 1;
+  if (half > 32) half = 32;
+  long long first = llround(lag_centre) - (long long)half, last = first + 2 * (long long)half;
+  if (first < lo) first = lo;
+  if (last > hi) last = hi;
+  if (last < first) last = first;
+  double d[MOST] = {0.0}, normalised[MOST] = {0.0};
+  double cumulative = full_cumulative(f, (size_t)first - 1);
+  const size_t n = (size_t)(last - first) + 3; /* first - 1 .. last + 1 */
+  for (size_t k = 0; k < n; k++) {
+    const size_t tau = (size_t)first - 1 + k;
+    d[k] = full_difference(f, tau);
+    if (k > 0) cumulative += d[k];
+    normalised[k] = cumulative > 0.0 ? d[k] * (double)tau / cumulative : 1.0;
+  }
+  size_t best = 1;
+  for (size_t k = 2; k + 1 < n; k++)
+    if (normalised[k] < normalised[best]) best = k;
+  double shift = 0.0, denominator = d[best - 1] - 2.0 * d[best] + d[best + 1];
+  if (denominator > 0.0) shift = 0.5 * (d[best - 1] - d[best + 1]) / denominator;
+  if (shift > 0.5) shift = 0.5;
+  if (shift < -0.5) shift = -0.5;
+  intomo_pitch_candidate candidate = {rate_hz / ((double)(first - 1) + (double)best + shift),
+                                      normalised[best]};
+  return candidate;
 }
 
 intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
@@ -653,41 +762,64 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
   t->voiced = calloc(frame_count, 1);
   t->candidates = calloc(frame_count * INTOMO_PITCH_MAX_CANDIDATES, sizeof(intomo_pitch_candidate));
   t->candidate_count = calloc(frame_count, 1);
-  t->frame_start = calloc(frame_count, sizeof(long long));
-  t->sample_rate_hz = rate;
-  t->decimation = decimation_factor(rate, s->f0_max_hz);
-  const size_t q = t->decimation;
+  const size_t q = decimation_factor(rate, s->f0_max_hz);
   const double search_rate = rate / (double)q;
   size_t search_count = count;
   float *decimated = q > 1 ? decimate(samples, count, q, &search_count) : NULL;
   const float *search = q > 1 ? decimated : samples;
   yin_state y;
   int have_yin = yin_create(&y, search_rate, s->f0_min_hz, s->f0_max_hz);
-  if (!have_yin || !t->f0_hz || !t->aperiodicity || !t->level_db || !t->voiced ||
-      !t->candidates || !t->candidate_count || !t->frame_start || (q > 1 && !decimated)) {
+  /* the full-rate search's window and lag range (yin_create at the full rate) */
+  size_t full_lag_min = (size_t)floor(rate / s->f0_max_hz);
+  if (full_lag_min < 2) full_lag_min = 2;
+  const size_t full_lag_max = (size_t)ceil(rate / s->f0_min_hz) + 1;
+  full_frame full;
+  int have_full = q > 1 ? full_frame_create(&full, full_lag_max, full_lag_min, full_lag_max) : 0;
+  if (!have_yin || (q > 1 && (!decimated || !have_full)) || !t->f0_hz || !t->aperiodicity ||
+      !t->level_db || !t->voiced || !t->candidates || !t->candidate_count) {
     if (have_yin) yin_destroy(&y);
+    if (have_full) full_frame_destroy(&full);
     free(decimated);
     intomo_pitch_destroy(t);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch tracker");
   }
-  t->window = y.window * q;
-  t->lag_min = (size_t)floor(rate / s->f0_max_hz);
-  if (t->lag_min < 2) t->lag_min = 2;
-  t->lag_max = y.lag_max * q;
   /* The products x_j x_{j+tau} of lag tau span W + tau samples from the frame
    * start: the frame is placed so that this span is centred on the frame time
    * for the lag of the previous frame's best candidate (the longest lag when
    * that was aperiodic), so F0 is not read early on a rise or late on a fall. */
   double lag_guess = (double)y.lag_max;
-  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)t->window / rate) * rate);
+  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)full_lag_max / rate) * rate);
   double peak_db = LEVEL_FLOOR_DB;
   for (size_t i = 0; i < frame_count; i++) {
     const long long centre_search = llround((double)i * s->hop_s * search_rate);
     const long long start = centre_search - llround(0.5 * ((double)y.window + lag_guess));
-    t->frame_start[i] = start * (long long)q;
     yin_difference(&y, search, search_count, start);
     intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
-    size_t k = yin_candidates(&y, search_rate, q, c, INTOMO_PITCH_MAX_CANDIDATES);
+    size_t deepest = 0;
+    size_t k = yin_candidates(&y, search_rate, q, c, INTOMO_PITCH_MAX_CANDIDATES, &deepest);
+    if (q > 1) {
+      full_frame_load(&full, samples, count, start * (long long)q);
+      intomo_pitch_candidate refined[INTOMO_PITCH_MAX_CANDIDATES];
+      double proposed[INTOMO_PITCH_MAX_CANDIDATES];
+      for (size_t a = 0; a < k; a++) {
+        proposed[a] = c[a].f0_hz;
+        refined[a] = full_candidate(&full, rate, rate / c[a].f0_hz, q);
+      }
+      size_t kept = 0;
+      for (size_t a = 0; a < k; a++)
+        if (refined[a].aperiodicity < CANDIDATE_CEILING) c[kept++] = refined[a];
+      if (kept == 0) {
+        /* none below the ceiling: as the full-rate search, the global minimum
+         * of d', looked for around the decimated search's dips and minimum */
+        intomo_pitch_candidate global = full_scan(&full, rate, (double)(deepest * q), q);
+        for (size_t a = 0; a < k; a++) {
+          intomo_pitch_candidate other = full_scan(&full, rate, rate / proposed[a], q);
+          if (other.aperiodicity < global.aperiodicity) global = other;
+        }
+        c[kept++] = global;
+      }
+      k = kept;
+    }
     t->candidate_count[i] = (unsigned char)k;
     size_t best = 0;
     const double highest = highest_f0(c, k);
@@ -695,7 +827,7 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
       if (candidate_cost(&c[a], highest) < candidate_cost(&c[best], highest)) best = a;
     lag_guess = c[best].aperiodicity < s->voicing_threshold ? search_rate / c[best].f0_hz
                                                             : (double)y.lag_max;
-    /* the level at the full rate */
+    /* the level, at the full rate */
     const long long centre = llround((double)i * s->hop_s * rate);
     const size_t n = 2 * level_half + 1;
     double rms = sqrt(energy(samples, count, centre - (long long)level_half, n) / (double)n);
@@ -704,13 +836,11 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
     peak_db = fmax(peak_db, t->level_db[i]);
   }
   yin_destroy(&y);
+  if (have_full) full_frame_destroy(&full);
   free(decimated);
   t->gate_db = fmax(peak_db - s->silence_below_peak_db, s->silence_absolute_db);
   intomo_status status = viterbi(t, s, err);
   if (status == INTOMO_OK) status = fix_jumps(t, s, err);
-  if (status == INTOMO_OK) /* the path's lags at the full rate's resolution */
-    for (size_t i = 0; i < frame_count; i++)
-      if (t->voiced[i]) t->f0_hz[i] = intomo_pitch_refine_hz(t, samples, count, i, t->f0_hz[i]);
   if (status != INTOMO_OK) intomo_pitch_destroy(t);
   return status;
 }

@@ -3,9 +3,9 @@
  * YIN candidates per frame (several dips of the cumulative-mean normalised
  * difference function, computed through an FFT), an unvoiced candidate, and
  * one Viterbi path over the whole input with octave, octave-jump and
- * voiced/unvoiced costs (Boersma 1993; Mauch & Dixon 2014). The search runs
- * on the input decimated to about 11 kHz; the path's lags are refined on the
- * full-rate difference function.
+ * voiced/unvoiced costs (Boersma 1993; Mauch & Dixon 2014). The search for
+ * the candidates' lags runs on the input decimated to about 11 kHz; each
+ * candidate is then read on the full-rate difference function.
  */
 #ifndef INTOMO_PITCH_H
 #define INTOMO_PITCH_H
@@ -46,13 +46,6 @@ typedef struct intomo_pitch_track {
   /* all candidates, INTOMO_PITCH_MAX_CANDIDATES per frame, candidate_count[i] used */
   intomo_pitch_candidate *candidates;
   unsigned char *candidate_count;
-  /* What intomo_pitch_refine_hz needs: the full-rate start sample of every
-   * frame's span, the span's integration length and lag range in full-rate
-   * samples, the rate and the decimation factor of the search (1: the
-   * candidates are already at the full rate). */
-  long long *frame_start;
-  size_t window, lag_min, lag_max, decimation;
-  double sample_rate_hz;
 } intomo_pitch_track;
 
 /* Tracks F0 over samples[0 .. count) at sample_rate_hz, frame i centred at
@@ -60,14 +53,6 @@ typedef struct intomo_pitch_track {
 intomo_status intomo_pitch_run(const float *samples, size_t count, double sample_rate_hz,
                                const intomo_pitch_settings *settings, size_t frame_count,
                                intomo_pitch_track *out, intomo_error *err);
-
-/* The candidates' F0 comes from the decimated search: refines f0_hz, a
- * candidate of frame `frame`, on the full-rate difference function of the
- * same samples that intomo_pitch_run was given (the lag of the nearest dip
- * within one decimation step, parabolic interpolation). The path's f0_hz is
- * refined already; this is for a caller that takes another candidate. */
-double intomo_pitch_refine_hz(const intomo_pitch_track *track, const float *samples, size_t count,
-                              size_t frame, double f0_hz);
 
 void intomo_pitch_destroy(intomo_pitch_track *track);
 
