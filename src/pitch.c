@@ -130,6 +130,7 @@ typedef struct yin_state {
   size_t lag_min, lag_max;
   size_t frame_length; /* W + lag_max + 1 */
   size_t fft_size;
+  int time_domain;     /* r(tau) by direct sums, not by FFT (yin_create) */
   kiss_fftr_cfg forward, inverse;
   float *a, *b, *corr;
   kiss_fft_cpx *spectrum_a, *spectrum_b;
@@ -173,6 +174,12 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
   y->window = y->lag_max;
   y->frame_length = y->window + y->lag_max + 1;
   y->fft_size = fft_size_at_least(y->frame_length);
+  /* The direct sums take W (lag_max + 1) products, vectorised; kissfft's
+   * three transforms took about 25 N log2 N instructions against about 0.9
+   * per product (callgrind, N = 384 at 11 kHz: 83,000 against 31,000 per
+   * frame), so the FFT wins only for long lags at a high rate. */
+  y->time_domain = (double)y->window * (double)(y->lag_max + 1) <
+                   28.0 * (double)y->fft_size * log2((double)y->fft_size);
   y->forward = kiss_fftr_alloc((int)y->fft_size, 0, NULL, NULL);
   y->inverse = kiss_fftr_alloc((int)y->fft_size, 1, NULL, NULL);
   y->a = calloc(y->fft_size, sizeof(float));
@@ -203,18 +210,34 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
     long long i = start + (long long)j;
     if (i >= 0 && (size_t)i < count) y->b[j] = samples[i];
   }
-  memset(y->a, 0, sizeof(float) * y->fft_size);
-  memcpy(y->a, y->b, sizeof(float) * W);
-  kiss_fftr(y->forward, y->a, y->spectrum_a);
-  kiss_fftr(y->forward, y->b, y->spectrum_b);
-  for (size_t k = 0; k <= y->fft_size / 2; k++) {
-    kiss_fft_cpx pa = y->spectrum_a[k], pb = y->spectrum_b[k];
-    /* conj(A) * B: r(tau) = sum_j a_j b_{j+tau} */
-    kiss_fft_cpx product = {pa.r * pb.r + pa.i * pb.i, pa.r * pb.i - pa.i * pb.r};
-    y->spectrum_a[k] = product;
+  double scale = 1.0;
+  if (y->time_domain) {
+    /* r(tau) = sum_{j<W} b_j b_{j+tau} directly, LANES partial sums */
+    for (size_t tau = 0; tau <= y->lag_max; tau++) {
+      const float *p = y->b, *q = y->b + tau;
+      float lane[LANES] = {0.0f};
+      size_t j = 0;
+      for (; j + LANES <= W; j += LANES)
+        for (size_t l = 0; l < LANES; l++) lane[l] += p[j + l] * q[j + l];
+      float r = 0.0f;
+      for (; j < W; j++) r += p[j] * q[j];
+      for (size_t l = 0; l < LANES; l++) r += lane[l];
+      y->corr[tau] = r;
+    }
+  } else {
+    memset(y->a, 0, sizeof(float) * y->fft_size);
+    memcpy(y->a, y->b, sizeof(float) * W);
+    kiss_fftr(y->forward, y->a, y->spectrum_a);
+    kiss_fftr(y->forward, y->b, y->spectrum_b);
+    for (size_t k = 0; k <= y->fft_size / 2; k++) {
+      kiss_fft_cpx pa = y->spectrum_a[k], pb = y->spectrum_b[k];
+      /* conj(A) * B: r(tau) = sum_j a_j b_{j+tau} */
+      kiss_fft_cpx product = {pa.r * pb.r + pa.i * pb.i, pa.r * pb.i - pa.i * pb.r};
+      y->spectrum_a[k] = product;
+    }
+    kiss_fftri(y->inverse, y->spectrum_a, y->corr);
+    scale = 1.0 / (double)y->fft_size;
   }
-  kiss_fftri(y->inverse, y->spectrum_a, y->corr);
-  const double scale = 1.0 / (double)y->fft_size;
   y->energy_prefix[0] = 0.0;
   for (size_t j = 0; j < y->frame_length; j++)
     y->energy_prefix[j + 1] = y->energy_prefix[j] + (double)y->b[j] * y->b[j];
@@ -593,12 +616,15 @@ typedef struct full_frame {
   size_t window, lag_min, lag_max, span; /* span = window + lag_max + 2 */
   float *x;                              /* the frame, zeros outside the signal */
   double *sum, *square;                  /* prefix sums of x and x^2, span + 1 */
+  double *square_sum;                    /* prefix sums of square, span + 2 */
+  double own_correlation;                /* sum_{i<W} x_i sum[i + 1] */
 } full_frame;
 
 static void full_frame_destroy(full_frame *f) {
   free(f->x);
   free(f->sum);
   free(f->square);
+  free(f->square_sum);
   memset(f, 0, sizeof *f);
 }
 
@@ -611,7 +637,8 @@ static int full_frame_create(full_frame *f, size_t window, size_t lag_min, size_
   f->x = calloc(f->span + LANES, sizeof(float));
   f->sum = calloc(f->span + 1, sizeof(double));
   f->square = calloc(f->span + 1, sizeof(double));
-  if (!f->x || !f->sum || !f->square) {
+  f->square_sum = calloc(f->span + 2, sizeof(double));
+  if (!f->x || !f->sum || !f->square || !f->square_sum) {
     full_frame_destroy(f);
     return 0;
   }
@@ -619,25 +646,46 @@ static int full_frame_create(full_frame *f, size_t window, size_t lag_min, size_
 }
 
 static void full_frame_load(full_frame *f, const float *samples, size_t count, long long start) {
-  for (size_t j = 0; j < f->span; j++) {
-    const long long i = start + (long long)j;
-    f->x[j] = i >= 0 && (size_t)i < count ? samples[i] : 0.0f;
+  if (start >= 0 && (size_t)start + f->span <= count) {
+    memcpy(f->x, samples + start, f->span * sizeof(float));
+  } else {
+    for (size_t j = 0; j < f->span; j++) {
+      const long long i = start + (long long)j;
+      f->x[j] = i >= 0 && (size_t)i < count ? samples[i] : 0.0f;
+    }
   }
-  f->sum[0] = f->square[0] = 0.0;
+  /* running sums in registers: three chains side by side */
+  double sum = 0.0, square = 0.0, square_sum = 0.0;
+  f->sum[0] = f->square[0] = f->square_sum[0] = 0.0;
   for (size_t j = 0; j < f->span; j++) {
-    f->sum[j + 1] = f->sum[j] + f->x[j];
-    f->square[j + 1] = f->square[j] + (double)f->x[j] * f->x[j];
+    square_sum += square;
+    f->square_sum[j + 1] = square_sum;
+    sum += f->x[j];
+    square += (double)f->x[j] * f->x[j];
+    f->sum[j + 1] = sum;
+    f->square[j + 1] = square;
   }
+  f->square_sum[f->span + 1] = square_sum + square;
+  double lane[LANES] = {0.0};
+  size_t i = 0;
+  for (; i + LANES <= f->window; i += LANES)
+    for (size_t l = 0; l < LANES; l++) lane[l] += (double)f->x[i + l] * f->sum[i + l + 1];
+  double own = 0.0;
+  for (; i < f->window; i++) own += (double)f->x[i] * f->sum[i + 1];
+  for (size_t l = 0; l < LANES; l++) own += lane[l];
+  f->own_correlation = own;
 }
 
-/* d(tau) = sum_{j<W} (x_j - x_{j+tau})^2, tau + W < span. */
+/* d(tau) = sum_{j<W} (x_j - x_{j+tau})^2, tau + W < span. In float, LANES
+ * partial sums of W / LANES terms each: the search's FFT correlation was
+ * float too, and its rounding was larger. */
 static double full_difference(const full_frame *f, size_t tau) {
   const float *a = f->x, *b = f->x + tau;
-  double lane[LANES] = {0.0};
+  float lane[LANES] = {0.0f};
   size_t j = 0;
   for (; j + LANES <= f->window; j += LANES)
     for (size_t l = 0; l < LANES; l++) {
-      const double e = (double)a[j + l] - b[j + l];
+      const float e = a[j + l] - b[j + l];
       lane[l] += e * e;
     }
   double sum = 0.0;
@@ -649,21 +697,53 @@ static double full_difference(const full_frame *f, size_t tau) {
   return sum;
 }
 
-/* sum_{j=1..tau} d(j). */
+/* d(tau - 1), d(tau), d(tau + 1) in one pass over the frame. */
+static void full_differences3(const full_frame *f, size_t tau, double out[3]) {
+  const float *a = f->x, *b = f->x + tau - 1;
+  float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f};
+  size_t j = 0;
+  for (; j + LANES <= f->window; j += LANES)
+    for (size_t l = 0; l < LANES; l++) {
+      const float x = a[j + l];
+      const float e0 = x - b[j + l], e1 = x - b[j + l + 1], e2 = x - b[j + l + 2];
+      l0[l] += e0 * e0;
+      l1[l] += e1 * e1;
+      l2[l] += e2 * e2;
+    }
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+  for (; j < f->window; j++) {
+    const double x = a[j], e0 = x - b[j], e1 = x - b[j + 1], e2 = x - b[j + 2];
+    s0 += e0 * e0;
+    s1 += e1 * e1;
+    s2 += e2 * e2;
+  }
+  for (size_t l = 0; l < LANES; l++) {
+    s0 += l0[l];
+    s1 += l1[l];
+    s2 += l2[l];
+  }
+  out[0] = s0;
+  out[1] = s1;
+  out[2] = s2;
+}
+
+/* sum_{j=1..tau} d(j) = tau E_0 + sum_j (Q[j+W] - Q[j]) - 2 sum_j r(j) (the
+ * energies through the prefix sums of Q), with
+ * sum_{j=1..tau} r(j) = sum_{i<W} x_i (S[i+tau+1] - S[i+1]) (S, Q the prefix
+ * sums of x and x^2; sum_i x_i S[i+1] is the frame's own, full_frame_load). */
 static double full_cumulative(const full_frame *f, size_t tau) {
   const size_t W = f->window;
-  double energies = 0.0;
-  for (size_t j = 1; j <= tau; j++) energies += f->square[j + W] - f->square[j];
-  const double *S = f->sum;
-  double lane[LANES] = {0.0};
+  const double *Q = f->square, *S = f->sum;
+  const double *QQ = f->square_sum;
+  double energies = (QQ[tau + W + 1] - QQ[W + 1]) - (QQ[tau + 1] - QQ[1]);
+  double correlation_lane[LANES] = {0.0};
   size_t i = 0;
   for (; i + LANES <= W; i += LANES)
-    for (size_t l = 0; l < LANES; l++)
-      lane[l] += (double)f->x[i + l] * (S[i + l + tau + 1] - S[i + l + 1]);
-  double correlations = 0.0;
-  for (; i < W; i++) correlations += (double)f->x[i] * (S[i + tau + 1] - S[i + 1]);
-  for (size_t l = 0; l < LANES; l++) correlations += lane[l];
-  return fmax(0.0, (double)tau * f->square[W] + energies - 2.0 * correlations);
+    for (size_t l = 0; l < LANES; l++) correlation_lane[l] += (double)f->x[i + l] * S[i + l + tau + 1];
+  double correlations = -f->own_correlation;
+  for (; i < W; i++) correlations += (double)f->x[i] * S[i + tau + 1];
+  for (size_t l = 0; l < LANES; l++) correlations += correlation_lane[l];
+  return fmax(0.0, (double)tau * Q[W] + energies - 2.0 * correlations);
 }
 
 /* The candidate at the dip of the full-rate d' nearest to lag_estimate:
@@ -677,9 +757,9 @@ static intomo_pitch_candidate full_candidate(const full_frame *f, double rate_hz
   if (lag < lo) lag = lo;
   if (lag > hi) lag = hi;
   /* d and the cumulative sum at lag - 1, lag, lag + 1 */
-  double d_before = full_difference(f, (size_t)lag - 1);
-  double d_here = full_difference(f, (size_t)lag);
-  double d_after = full_difference(f, (size_t)lag + 1);
+  double three[3];
+  full_differences3(f, (size_t)lag, three);
+  double d_before = three[0], d_here = three[1], d_after = three[2];
   double c_before = full_cumulative(f, (size_t)lag - 1);
   double c_here = c_before + d_here, c_after = c_here + d_after;
 #define NORMALISED(d, c, t) ((c) > 0.0 ? (d) * (double)(t) / (c) : 1.0)
