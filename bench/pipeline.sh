@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Whole-pipeline benchmark (issue 8): per-stage times inside one process,
+# Whole-pipeline benchmark (issues 8 and 14): per-stage times inside one process,
 # whole-process times of `intomo fit` against `aubiopitch -p yinfast` and
 # Praat's To Pitch (ac), peak memory, fit time against the number of segments
 # on real (synthesised) voices, and callgrind instruction counts per stage.
@@ -16,7 +16,7 @@
 # either side, an F0 baseline gliding 150 -> 130 Hz and one Gaussian accent of
 # 3.5-5 semitones (0.35 s wide) every ~1.5 s, so that intomo's default
 # segmentation finds one segment per accent (checked below with
-# `intomo segment`): 1 s (1 accent), 10 s (6), 60 s (40); and for the scaling
+# `intomo segment`): 1 s (1 accent), 3 s (2), 10 s (6), 60 s (40); and for the scaling
 # table voices of exactly 1.5 s per accent.
 #
 # Environment: RUNS (hyperfine runs per command, default 11, at least 11),
@@ -91,10 +91,10 @@ echo "- load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
 
 # --- voices -----------------------------------------------------------------------
-names=(voice1s voice10s voice60s)
+names=(voice1s voice3s voice10s voice60s)
 names_scaling=()
-declare -A file_s=([voice1s]=1 [voice10s]=10 [voice60s]=60)
-declare -A accents=([voice1s]=1 [voice10s]=6 [voice60s]=40)
+declare -A file_s=([voice1s]=1 [voice3s]=3 [voice10s]=10 [voice60s]=60)
+declare -A accents=([voice1s]=1 [voice3s]=2 [voice10s]=6 [voice60s]=40)
 for n in $scaling; do
   names_scaling+=("accents$n")
   file_s[accents$n]=$(awk -v n="$n" 'BEGIN { printf "%.1f", 1.5 * n + 0.4 }')
@@ -116,14 +116,22 @@ echo
 
 # --- stages in one process ------------------------------------------------------------
 note "stage timing ($stage_runs runs each)"
-echo "### Stages inside one process (\`bench_stage_timing FILE $stage_runs\`, median of $stage_runs runs)"
+mkdir -p "$out/take"
+echo "### Stages inside one process (\`bench_stage_timing FILE $stage_runs --write OUT/take\`, median of $stage_runs runs)"
+echo
+echo "\"take\" is analyse + segment + fit + export + write: a live take's audio in memory to its clip on disk."
 echo
 first=1
 for name in "${names[@]}"; do
-  if ((first)); then "$stage" "$out/$name.wav" "$stage_runs"; first=0
-  else "$stage" "$out/$name.wav" "$stage_runs" --no-header; fi
+  if ((first)); then "$stage" "$out/$name.wav" "$stage_runs" --write "$out/take"; first=0
+  else "$stage" "$out/$name.wav" "$stage_runs" --no-header --write "$out/take"; fi
 done | tee "$out/stages.md"
 echo
+take3=$(awk -F'|' '$2 ~ /voice3s.wav/ { gsub(/ /, "", $18); print $18 }' "$out/stages.md")
+if [[ -n $take3 ]]; then
+  echo "3 s take: audio in memory → clip on disk $take3 ms (target ≤ 50 ms): $(awk -v t="$take3" 'BEGIN { print t <= 50 ? "PASS" : "FAIL" }')"
+  echo
+fi
 
 # --- fit time against the number of segments, on voices ---------------------------------
 if ((${#names_scaling[@]})); then
@@ -280,7 +288,7 @@ if [[ ${CALLGRIND:-1} != 0 ]] && have valgrind && have callgrind_annotate; then
 fi
 
 # --- done-when ------------------------------------------------------------------------------
-echo "### Done-when (issue 8)"
+echo "### Done-when (issues 8 and 14)"
 echo
 echo "| target | measured | result |"
 echo "|---|---|---|"
@@ -289,7 +297,10 @@ r=$(awk -F'\t' '$1 == "voice10s" && $2 == "aubiopitch" { print $3 }' "$out/ratio
 if [[ -n $r ]]; then
   pr=$(awk -F'\t' '$1 == "voice10s" && $2 == "aubiopitch" { print $4 }' "$out/ratios.tsv")
   cr=$(awk -F'\t' '$1 == "voice10s" && $2 == "aubiopitch" { print $5 }' "$out/ratios.tsv")
-  echo "| \`intomo fit\` on the 10 s voice ≤ \`aubiopitch -p yinfast\` (median ratio ≤ 1.0) | ratio $r (run-pair $pr, CPU $cr) | $(verdict "$(awk -v r="$r" 'BEGIN { print r <= 1.0 }')") |"
+  echo "| \`intomo fit\` on the 10 s voice ≤ 0.30 × \`aubiopitch -p yinfast\` (median ratio ≤ 0.30; issue 14) | ratio $r (run-pair $pr, CPU $cr) | $(verdict "$(awk -v r="$r" 'BEGIN { print r <= 0.30 }')") |"
+fi
+if [[ -n ${take3:-} ]]; then
+  echo "| 3 s take: audio in memory → clip on disk ≤ 50 ms (issue 14) | $take3 ms | $(verdict "$(awk -v t="$take3" 'BEGIN { print t <= 50 }')") |"
 fi
 row60=$(grep '^| voice60s.wav' "$out/stages.md" || true)
 if [[ -n $row60 ]]; then

@@ -1,7 +1,7 @@
 /* Benchmark (not a test): the time of each stage of `intomo fit` inside one
  * process, on one audio file (issue 8).
  *
- * usage: bench_stage_timing FILE [RUNS] [--no-header]   (default 7 runs)
+ * usage: bench_stage_timing FILE [RUNS] [--no-header] [--write DIR]   (default 7 runs)
  *
  * Each run does what `intomo fit FILE -o CLIP.glb --csv TRAJ.csv` does with
  * its defaults, with the outputs built in memory and not written:
@@ -11,7 +11,14 @@
  *   fit      intomo_fit (default endpoints and options)
  *   export   intomo_export_gltf_memory (GLB, the default arm rig, 60 keys/s)
  *            + intomo_export_csv_memory (60 keys/s)
- * and each stage's wall-clock time is taken with CLOCK_MONOTONIC. Prints one
+ *   write    with --write DIR only: the GLB and the CSV written to
+ *            DIR/stage_timing.glb and DIR/stage_timing.csv together
+ *            (intomo_files_write_atomic: temporary files, then rename), as
+ *            `intomo fit` writes them
+ * and each stage's wall-clock time is taken with CLOCK_MONOTONIC. "take" is
+ * the latency of a live take (issue 14): from the audio in memory to the clip
+ * on disk, analyse + segment + fit + export + write (so only with --write;
+ * decode is left out: a take from the microphone is not decoded). Prints one
  * Markdown table row (after a header unless --no-header): the median over the
  * runs of every stage, of Ceres's solve time (the report's solve_time_s) and
  * of the sum, plus the iterations, segment count, frame count and R^2 of the
@@ -24,7 +31,7 @@
 #include "bench_clock.h"
 #include "intomo/intomo.h"
 
-enum { DECODE, ANALYSE, SEGMENT, FIT, SOLVE, EXPORT, TOTAL, STAGES };
+enum { DECODE, ANALYSE, SEGMENT, FIT, SOLVE, EXPORT, WRITE, TAKE, TOTAL, STAGES };
 
 typedef struct run_result {
   double seconds[STAGES];
@@ -38,7 +45,7 @@ static int fail(const char *stage, const intomo_error *err) {
   return 1;
 }
 
-static int run_once(const char *path, run_result *r) {
+static int run_once(const char *path, const char *write_dir, run_result *r) {
   intomo_error err;
   intomo_audio audio;
   intomo_contour contour;
@@ -102,8 +109,21 @@ static int run_once(const char *path, run_result *r) {
     rc = fail("export CSV", &err);
   t1 = bench_now_s();
   r->seconds[EXPORT] = t1 - t0;
-  r->seconds[TOTAL] = r->seconds[DECODE] + r->seconds[ANALYSE] + r->seconds[SEGMENT] +
-                      r->seconds[FIT] + r->seconds[EXPORT];
+  r->seconds[WRITE] = 0.0;
+  if (rc == 0 && write_dir) {
+    t0 = t1;
+    char glb_path[4096], csv_path[4096];
+    snprintf(glb_path, sizeof glb_path, "%s/stage_timing.glb", write_dir);
+    snprintf(csv_path, sizeof csv_path, "%s/stage_timing.csv", write_dir);
+    const char *paths[2] = {glb_path, csv_path};
+    const intomo_bytes contents[2] = {glb, csv};
+    if (intomo_files_write_atomic(2, paths, contents, &err) != INTOMO_OK) rc = fail("write", &err);
+    t1 = bench_now_s();
+    r->seconds[WRITE] = t1 - t0;
+  }
+  r->seconds[TAKE] = r->seconds[ANALYSE] + r->seconds[SEGMENT] + r->seconds[FIT] +
+                     r->seconds[EXPORT] + r->seconds[WRITE];
+  r->seconds[TOTAL] = r->seconds[DECODE] + r->seconds[TAKE];
   r->iterations = report.iterations;
   r->segments = report.segment_count;
   r->frames = contour.frame_count;
@@ -123,11 +143,13 @@ static int run_once(const char *path, run_result *r) {
 }
 
 int main(int argc, char **argv) {
-  const char *path = NULL;
+  const char *path = NULL, *write_dir = NULL;
   int runs = 7, header = 1, positional = 0;
   for (int i = 1; i < argc; i++) {
     if (strcmp(argv[i], "--no-header") == 0) {
       header = 0;
+    } else if (strcmp(argv[i], "--write") == 0 && i + 1 < argc) {
+      write_dir = argv[++i];
     } else if (positional == 0) {
       path = argv[i];
       positional++;
@@ -140,7 +162,7 @@ int main(int argc, char **argv) {
     }
   }
   if (!path) {
-    fprintf(stderr, "usage: bench_stage_timing FILE [RUNS] [--no-header]\n");
+    fprintf(stderr, "usage: bench_stage_timing FILE [RUNS] [--no-header] [--write DIR]\n");
     return 2;
   }
   if (runs < 1 || runs > 1000) {
@@ -157,7 +179,7 @@ int main(int argc, char **argv) {
   }
   run_result r = {0};
   for (int i = 0; i < runs; i++) {
-    if (run_once(path, &r)) return 1;
+    if (run_once(path, write_dir, &r)) return 1;
     for (int s = 0; s < STAGES; s++) samples[s][i] = r.seconds[s];
   }
   double ms[STAGES];
@@ -169,13 +191,18 @@ int main(int argc, char **argv) {
   if (header) {
     printf("| file | audio (s) | rate (Hz) | frames | segments | iterations | R^2 | decode (ms) "
            "| analyse (ms) | segment (ms) | fit (ms) | of which Ceres (ms) | export (ms) "
-           "| total (ms) | fit per segment (ms) |\n");
-    printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+           "| total (ms) | fit per segment (ms) | write (ms) | take: in memory to on disk (ms) |\n");
+    printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  }
+  char write_ms[32] = "–", take_ms[32] = "–";
+  if (write_dir) {
+    snprintf(write_ms, sizeof write_ms, "%.2f", ms[WRITE]);
+    snprintf(take_ms, sizeof take_ms, "%.2f", ms[TAKE]);
   }
   printf("| %s | %.2f | %.0f | %zu | %zu | %d | %.3f | %.2f | %.2f | %.3f | %.2f | %.2f | %.2f "
-         "| %.2f | %.3f |\n",
+         "| %.2f | %.3f | %s | %s |\n",
          name, r.audio_s, r.sample_rate_hz, r.frames, r.segments, r.iterations, r.r_squared,
          ms[DECODE], ms[ANALYSE], ms[SEGMENT], ms[FIT], ms[SOLVE], ms[EXPORT], ms[TOTAL],
-         ms[FIT] / (double)(r.segments ? r.segments : 1));
+         ms[FIT] / (double)(r.segments ? r.segments : 1), write_ms, take_ms);
   return 0;
 }
