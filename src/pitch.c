@@ -53,6 +53,19 @@ static const double FILTER_STOP_DB = 70.0;
 /* Partial sums in the inner loops (see decimate). */
 enum { LANES = 8 };
 
+/* The loops over LANES partial sums are the analysis's time. Built for
+ * x86-64's baseline they run in 128-bit registers; where the CPU has AVX2
+ * the same code is also built for it and chosen when the program loads (GCC
+ * and Clang function multiversioning through an ifunc, so Linux and glibc
+ * only). The lanes add the same terms in the same order either way, and
+ * AVX2 alone brings no fused multiply-add: the results are the same. */
+#if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && \
+    (!defined(__clang__) || __clang_major__ >= 14) && !defined(INTOMO_NO_MULTIVERSION)
+#define INTOMO_VECTOR_LOOPS __attribute__((target_clones("avx2", "default")))
+#else
+#define INTOMO_VECTOR_LOOPS
+#endif
+
 static size_t decimation_factor(double rate_hz, double f0_max_hz) {
   const double least_hz = fmax(ANALYSIS_RATE_MIN_HZ, 2.0 * ANALYSIS_HARMONICS * f0_max_hz);
   const double factor = floor(rate_hz / least_hz);
@@ -73,6 +86,7 @@ static double bessel_i0(double x) {
 /* samples low-passed (a Kaiser-windowed sinc with the edges above, unit gain
  * at DC, zero phase) and kept at every factor-th sample: output m is the
  * filtered input at sample m * factor. NULL when out of memory. */
+INTOMO_VECTOR_LOOPS
 static float *decimate(const float *samples, size_t count, size_t factor, size_t *out_count) {
   const double transition = (FILTER_STOP_EDGE - FILTER_PASS_EDGE) / (double)factor;
   const double cutoff = 0.5 * (FILTER_PASS_EDGE + FILTER_STOP_EDGE) / (double)factor;
@@ -203,6 +217,7 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
  * function d(tau) = sum_{j<W} (x_j - x_{j+tau})^2 = E_0 + E_tau - 2 r(tau),
  * with the cross-correlation r through one forward FFT each of the first W
  * samples and of the frame, and one inverse FFT. */
+INTOMO_VECTOR_LOOPS
 static void yin_difference(yin_state *y, const float *samples, size_t count, long long start) {
   const size_t W = y->window;
   memset(y->b, 0, sizeof(float) * y->fft_size);
@@ -645,6 +660,7 @@ static int full_frame_create(full_frame *f, size_t window, size_t lag_min, size_
   return 1;
 }
 
+INTOMO_VECTOR_LOOPS
 static void full_frame_load(full_frame *f, const float *samples, size_t count, long long start) {
   if (start >= 0 && (size_t)start + f->span <= count) {
     memcpy(f->x, samples + start, f->span * sizeof(float));
@@ -679,6 +695,7 @@ static void full_frame_load(full_frame *f, const float *samples, size_t count, l
 /* d(tau) = sum_{j<W} (x_j - x_{j+tau})^2, tau + W < span. In float, LANES
  * partial sums of W / LANES terms each: the search's FFT correlation was
  * float too, and its rounding was larger. */
+INTOMO_VECTOR_LOOPS
 static double full_difference(const full_frame *f, size_t tau) {
   const float *a = f->x, *b = f->x + tau;
   float lane[LANES] = {0.0f};
@@ -698,6 +715,7 @@ static double full_difference(const full_frame *f, size_t tau) {
 }
 
 /* d(tau - 1), d(tau), d(tau + 1) in one pass over the frame. */
+INTOMO_VECTOR_LOOPS
 static void full_differences3(const full_frame *f, size_t tau, double out[3]) {
   const float *a = f->x, *b = f->x + tau - 1;
   float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f};
@@ -731,6 +749,7 @@ static void full_differences3(const full_frame *f, size_t tau, double out[3]) {
  * energies through the prefix sums of Q), with
  * sum_{j=1..tau} r(j) = sum_{i<W} x_i (S[i+tau+1] - S[i+1]) (S, Q the prefix
  * sums of x and x^2; sum_i x_i S[i+1] is the frame's own, full_frame_load). */
+INTOMO_VECTOR_LOOPS
 static double full_cumulative(const full_frame *f, size_t tau) {
   const size_t W = f->window;
   const double *Q = f->square, *S = f->sum;
