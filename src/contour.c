@@ -1,7 +1,8 @@
 /* intomo — stage 2: the intonation contour.
  *
- * F0 by YIN (de Cheveigne & Kawahara 2002): the difference function computed
- * through an FFT cross-correlation (kissfft), cumulative-mean normalisation,
+ * F0 by YIN (de Cheveigne & Kawahara 2002; src/pitch.c): the difference
+ * function searched on the input decimated to about 11 kHz and each candidate
+ * read on the full-rate one, cumulative-mean normalisation,
  * the first dip below an absolute threshold, parabolic interpolation. The
  * voicing decision combines the YIN aperiodicity with a level gate; voiced
  * islands shorter than a few frames are dropped, short gaps closed, and F0 is

@@ -35,12 +35,13 @@ static const double LEVEL_FLOOR_DB = -120.0;
  * The F0 search runs on the input low-passed and decimated by an integer
  * factor to at least ANALYSIS_RATE_MIN_HZ (11.025 kHz from 44.1 kHz): the
  * difference function of a voice is shaped by its harmonics below a few kHz,
- * and the FFTs per frame shrink by the factor (the search was three quarters
- * of `intomo fit`'s instructions at 44.1 kHz). The factor also keeps at least
- * ANALYSIS_HARMONICS harmonics of the highest F0 searched below the
- * decimated Nyquist frequency. Each lag the path keeps is then refined on the
- * full-rate difference function (intomo_pitch_refine_hz), so the lag
- * resolution stays the input's. */
+ * and the work per frame shrinks by the square of the factor (the search was
+ * three quarters of `intomo fit`'s instructions at 44.1 kHz). The factor also
+ * keeps at least ANALYSIS_HARMONICS harmonics of the highest F0 searched below
+ * the decimated Nyquist frequency. The decimated search only proposes lags:
+ * every candidate is then read on the full-rate difference function (see
+ * "the candidates at the full rate"), so the aperiodicities and the lag
+ * resolution stay the input's. */
 static const double ANALYSIS_RATE_MIN_HZ = 11000.0;
 static const double ANALYSIS_HARMONICS = 5.0;
 /* The anti-alias filter, in fractions of the decimated rate: flat to
