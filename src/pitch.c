@@ -6,8 +6,17 @@
 #include <stdlib.h>
 #include <string.h>
 
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 /* Candidates: dips of the normalised difference below this are kept. */
 static const double CANDIDATE_CEILING = 0.6;
+/* The decimated search proposes dips up to this ceiling (the full-rate d'
+ * of a dip can lie below the decimated one's; and where no dip is below
+ * CANDIDATE_CEILING the least aperiodic proposal stands in, as the global
+ * minimum did in the full-rate search). */
+static const double PROPOSAL_CEILING = 0.9;
 /* Path costs, on the scale of the normalised difference (0 = periodic), per
  * 10 ms of hop: a candidate costs its aperiodicity plus OCTAVE_COST per octave
  * below the frame's highest candidate (so that of equally good dips at a period and its
@@ -21,11 +30,122 @@ static const double OCTAVE_JUMP_COST = 0.35;
 static const double VOICING_SWITCH_COST = 0.10;
 static const double LEVEL_FLOOR_DB = -120.0;
 
+/* --- the coarse rate ------------------------------------------------------
+ *
+ * The F0 search runs on the input low-passed and decimated by an integer
+ * factor to at least ANALYSIS_RATE_MIN_HZ (11.025 kHz from 44.1 kHz): the
+ * difference function of a voice is shaped by its harmonics below a few kHz,
+ * and the work per frame shrinks by the square of the factor (the search was
+ * three quarters of `intomo fit`'s instructions at 44.1 kHz). The factor also
+ * keeps at least ANALYSIS_HARMONICS harmonics of the highest F0 searched below
+ * the decimated Nyquist frequency. The decimated search only proposes lags:
+ * every candidate is then read on the full-rate difference function (see
+ * "the candidates at the full rate"), so the aperiodicities and the lag
+ * resolution stay the input's. */
+static const double ANALYSIS_RATE_MIN_HZ = 11000.0;
+static const double ANALYSIS_HARMONICS = 5.0;
+/* The anti-alias filter, in fractions of the decimated rate: flat to
+ * PASS_EDGE, at least STOP_DB down from STOP_EDGE (what lies between folds
+ * onto 0.45 .. 0.5 of the decimated rate, above the pass band). */
+static const double FILTER_PASS_EDGE = 0.40;
+static const double FILTER_STOP_EDGE = 0.55;
+static const double FILTER_STOP_DB = 70.0;
+
+/* Partial sums in the inner loops (see decimate). */
+enum { LANES = 8 };
+
+/* The loops over LANES partial sums are the analysis's time. Built for
+ * x86-64's baseline they run in 128-bit registers; where the CPU has AVX2
+ * the same code is also built for it and chosen when the program loads (GCC
+ * and Clang function multiversioning through an ifunc, so Linux and glibc
+ * only). The lanes add the same terms in the same order either way, and
+ * AVX2 alone brings no fused multiply-add: the results are the same. */
+#if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && \
+    (!defined(__clang__) || __clang_major__ >= 14) && !defined(INTOMO_NO_MULTIVERSION)
+#define INTOMO_VECTOR_LOOPS __attribute__((target_clones("avx2", "default")))
+#else
+#define INTOMO_VECTOR_LOOPS
+#endif
+
+static size_t decimation_factor(double rate_hz, double f0_max_hz) {
+  const double least_hz = fmax(ANALYSIS_RATE_MIN_HZ, 2.0 * ANALYSIS_HARMONICS * f0_max_hz);
+  const double factor = floor(rate_hz / least_hz);
+  return factor >= 2.0 ? (size_t)factor : 1;
+}
+
+/* The modified Bessel function I0 (its power series; x <= 20 here). */
+static double bessel_i0(double x) {
+  double sum = 1.0, term = 1.0;
+  for (int k = 1; k < 50 && term > 1e-12 * sum; k++) {
+    const double half = 0.5 * x / (double)k;
+    term *= half * half;
+    sum += term;
+  }
+  return sum;
+}
+
+/* samples low-passed (a Kaiser-windowed sinc with the edges above, unit gain
+ * at DC, zero phase) and kept at every factor-th sample: output m is the
+ * filtered input at sample m * factor. NULL when out of memory. */
+INTOMO_VECTOR_LOOPS
+static float *decimate(const float *samples, size_t count, size_t factor, size_t *out_count) {
+  const double transition = (FILTER_STOP_EDGE - FILTER_PASS_EDGE) / (double)factor;
+  const double cutoff = 0.5 * (FILTER_PASS_EDGE + FILTER_STOP_EDGE) / (double)factor;
+  const double beta = 0.1102 * (FILTER_STOP_DB - 8.7);
+  const double order = (FILTER_STOP_DB - 7.95) / (2.285 * 2.0 * M_PI * transition);
+  const size_t half = (size_t)ceil(0.5 * order);
+  /* 2 half + 1 taps, zero-padded to whole lanes */
+  const size_t taps = (2 * half + 1 + LANES - 1) / LANES * LANES;
+  float *h = calloc(taps, sizeof(float));
+  *out_count = (count + factor - 1) / factor;
+  float *out = malloc(*out_count * sizeof(float));
+  if (!h || !out) {
+    free(h);
+    free(out);
+    return NULL;
+  }
+  double sum = 0.0;
+  for (size_t k = 0; k <= 2 * half; k++) {
+    const double u = (double)k - (double)half;
+    const double x = 2.0 * cutoff * u;
+    const double sinc = u == 0.0 ? 1.0 : sin(M_PI * x) / (M_PI * x);
+    const double r = u / (double)half;
+    const double tap = sinc * bessel_i0(beta * sqrt(fmax(0.0, 1.0 - r * r)));
+    h[k] = (float)tap;
+    sum += tap;
+  }
+  for (size_t k = 0; k <= 2 * half; k++) h[k] = (float)(h[k] / sum);
+  for (size_t m = 0; m < *out_count; m++) {
+    const long long first = (long long)(m * factor) - (long long)half;
+    if (first >= 0 && (size_t)first + taps <= count) {
+      /* LANES independent partial sums: no serial chain of adds, and the
+       * compiler vectorises the lanes (float adds are not reassociated) */
+      const float *x = samples + first;
+      float lane[LANES] = {0.0f};
+      for (size_t k = 0; k < taps; k += LANES)
+        for (size_t l = 0; l < LANES; l++) lane[l] += h[k + l] * x[k + l];
+      float sum_out = 0.0f;
+      for (size_t l = 0; l < LANES; l++) sum_out += lane[l];
+      out[m] = sum_out;
+    } else { /* near the ends: zeros outside the signal */
+      float s = 0.0f;
+      for (size_t k = 0; k < taps; k++) {
+        const long long i = first + (long long)k;
+        if (i >= 0 && (size_t)i < count) s += h[k] * samples[i];
+      }
+      out[m] = s;
+    }
+  }
+  free(h);
+  return out;
+}
+
 typedef struct yin_state {
   size_t window;       /* integration length W, samples */
   size_t lag_min, lag_max;
   size_t frame_length; /* W + lag_max + 1 */
   size_t fft_size;
+  int time_domain;     /* r(tau) by direct sums, not by FFT (yin_create) */
   kiss_fftr_cfg forward, inverse;
   float *a, *b, *corr;
   kiss_fft_cpx *spectrum_a, *spectrum_b;
@@ -48,6 +168,19 @@ static void yin_destroy(yin_state *y) {
   memset(y, 0, sizeof *y);
 }
 
+/* The smallest even length >= n with no prime factor above 5 (kissfft's
+ * fast radices): the correlation needs n >= W + lag_max, and 384 for the
+ * 371 samples of a 60 Hz frame at 11 kHz is cheaper than 512. */
+static size_t fft_size_at_least(size_t n) {
+  for (size_t size = n + (n % 2);; size += 2) {
+    size_t rest = size;
+    while (rest % 2 == 0) rest /= 2;
+    while (rest % 3 == 0) rest /= 3;
+    while (rest % 5 == 0) rest /= 5;
+    if (rest == 1) return size;
+  }
+}
+
 static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, double f0_max_hz) {
   memset(y, 0, sizeof *y);
   y->lag_min = (size_t)floor(sample_rate_hz / f0_max_hz);
@@ -55,8 +188,13 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
   y->lag_max = (size_t)ceil(sample_rate_hz / f0_min_hz) + 1;
   y->window = y->lag_max;
   y->frame_length = y->window + y->lag_max + 1;
-  y->fft_size = 2;
-  while (y->fft_size < y->frame_length) y->fft_size *= 2;
+  y->fft_size = fft_size_at_least(y->frame_length);
+  /* The direct sums take W (lag_max + 1) products, vectorised; kissfft's
+   * three transforms took about 25 N log2 N instructions against about 0.9
+   * per product (callgrind, N = 384 at 11 kHz: 83,000 against 31,000 per
+   * frame), so the FFT wins only for long lags at a high rate. */
+  y->time_domain = (double)y->window * (double)(y->lag_max + 1) <
+                   28.0 * (double)y->fft_size * log2((double)y->fft_size);
   y->forward = kiss_fftr_alloc((int)y->fft_size, 0, NULL, NULL);
   y->inverse = kiss_fftr_alloc((int)y->fft_size, 1, NULL, NULL);
   y->a = calloc(y->fft_size, sizeof(float));
@@ -80,6 +218,7 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
  * function d(tau) = sum_{j<W} (x_j - x_{j+tau})^2 = E_0 + E_tau - 2 r(tau),
  * with the cross-correlation r through one forward FFT each of the first W
  * samples and of the frame, and one inverse FFT. */
+INTOMO_VECTOR_LOOPS
 static void yin_difference(yin_state *y, const float *samples, size_t count, long long start) {
   const size_t W = y->window;
   memset(y->b, 0, sizeof(float) * y->fft_size);
@@ -87,18 +226,34 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
     long long i = start + (long long)j;
     if (i >= 0 && (size_t)i < count) y->b[j] = samples[i];
   }
-  memset(y->a, 0, sizeof(float) * y->fft_size);
-  memcpy(y->a, y->b, sizeof(float) * W);
-  kiss_fftr(y->forward, y->a, y->spectrum_a);
-  kiss_fftr(y->forward, y->b, y->spectrum_b);
-  for (size_t k = 0; k <= y->fft_size / 2; k++) {
-    kiss_fft_cpx pa = y->spectrum_a[k], pb = y->spectrum_b[k];
-    /* conj(A) * B: r(tau) = sum_j a_j b_{j+tau} */
-    kiss_fft_cpx product = {pa.r * pb.r + pa.i * pb.i, pa.r * pb.i - pa.i * pb.r};
-    y->spectrum_a[k] = product;
+  double scale = 1.0;
+  if (y->time_domain) {
+    /* r(tau) = sum_{j<W} b_j b_{j+tau} directly, LANES partial sums */
+    for (size_t tau = 0; tau <= y->lag_max; tau++) {
+      const float *p = y->b, *q = y->b + tau;
+      float lane[LANES] = {0.0f};
+      size_t j = 0;
+      for (; j + LANES <= W; j += LANES)
+        for (size_t l = 0; l < LANES; l++) lane[l] += p[j + l] * q[j + l];
+      float r = 0.0f;
+      for (; j < W; j++) r += p[j] * q[j];
+      for (size_t l = 0; l < LANES; l++) r += lane[l];
+      y->corr[tau] = r;
+    }
+  } else {
+    memset(y->a, 0, sizeof(float) * y->fft_size);
+    memcpy(y->a, y->b, sizeof(float) * W);
+    kiss_fftr(y->forward, y->a, y->spectrum_a);
+    kiss_fftr(y->forward, y->b, y->spectrum_b);
+    for (size_t k = 0; k <= y->fft_size / 2; k++) {
+      kiss_fft_cpx pa = y->spectrum_a[k], pb = y->spectrum_b[k];
+      /* conj(A) * B: r(tau) = sum_j a_j b_{j+tau} */
+      kiss_fft_cpx product = {pa.r * pb.r + pa.i * pb.i, pa.r * pb.i - pa.i * pb.r};
+      y->spectrum_a[k] = product;
+    }
+    kiss_fftri(y->inverse, y->spectrum_a, y->corr);
+    scale = 1.0 / (double)y->fft_size;
   }
-  kiss_fftri(y->inverse, y->spectrum_a, y->corr);
-  const double scale = 1.0 / (double)y->fft_size;
   y->energy_prefix[0] = 0.0;
   for (size_t j = 0; j < y->frame_length; j++)
     y->energy_prefix[j + 1] = y->energy_prefix[j] + (double)y->b[j] * y->b[j];
@@ -117,34 +272,64 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
 }
 
 /* The dips of d' in [lag_min, lag_max): local minima below the ceiling, the
- * deepest `capacity` of them (the global minimum if none qualifies). Each
- * lag is refined by parabolic interpolation of the raw difference d around
- * the dip (YIN's step 5: d' is tilted by its normalisation, which biases the
- * refined lag), and its aperiodicity is d' at the dip. Returns the count. */
-static size_t yin_candidates(const yin_state *y, double sample_rate_hz,
-                             intomo_pitch_candidate *out, size_t capacity) {
+ * `capacity` of them that the path would find cheapest (aperiodicity plus
+ * OCTAVE_COST per octave down, as candidate_cost: of equally deep dips at a
+ * period and its multiples the period stays; the global minimum if none
+ * qualifies). Each lag is refined by parabolic interpolation of the raw
+ * difference d around the dip (YIN's step 5: d' is tilted by its
+ * normalisation, which biases the refined lag). Its aperiodicity is d' at
+ * the dip as a grid `fine_steps` times finer than the search's would read it
+ * (below; fine_steps = 1: d' at the dip). Returns the count; *deepest_lag
+ * gets the lag of the global minimum of d'. */
+static size_t yin_candidates(const yin_state *y, double sample_rate_hz, size_t fine_steps,
+                             intomo_pitch_candidate *out, size_t capacity, size_t *deepest_lag) {
+  const double ceiling = fine_steps > 1 ? PROPOSAL_CEILING : CANDIDATE_CEILING;
   size_t count = 0;
   size_t deepest = y->lag_min;
+  double cost[INTOMO_PITCH_MAX_CANDIDATES];
   for (size_t tau = y->lag_min; tau < y->lag_max; tau++) {
     const double c = y->cmnd[tau];
     if (c < y->cmnd[deepest]) deepest = tau;
     int dip = c < y->cmnd[tau - 1] && c <= y->cmnd[tau + 1];
-    if (!dip || c >= CANDIDATE_CEILING) continue;
+    if (!dip) continue;
     const double *d = y->difference;
     double shift = 0.0, denominator = d[tau - 1] - 2.0 * d[tau] + d[tau + 1];
     if (denominator > 0.0) shift = 0.5 * (d[tau - 1] - d[tau + 1]) / denominator;
     if (shift > 0.5) shift = 0.5;
     if (shift < -0.5) shift = -0.5;
-    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift), c};
+    /* On the coarse grid of the decimated search the bottom of a dip lies up
+     * to half a sample from tau, where the upper harmonics are far out of
+     * phase: at 565 Hz and 11 kHz d' read at tau was 10 times what the full
+     * rate's grid read, and the true F0 lost its place among the candidates.
+     * So d' is read off the parabola through d'(tau - 1 .. tau + 1) at the
+     * point of the full rate's grid nearest to the parabola's bottom, where
+     * the full-rate search read it. */
+    double aperiodicity = c;
+    const double *n = y->cmnd;
+    const double curvature = n[tau - 1] - 2.0 * c + n[tau + 1];
+    if (fine_steps > 1 && curvature > 0.0) {
+      const double slope = 0.5 * (n[tau + 1] - n[tau - 1]);
+      const double bottom = fmin(0.5, fmax(-0.5, -slope / curvature));
+      const double nearest = round(bottom * (double)fine_steps) / (double)fine_steps;
+      aperiodicity = fmax(0.0, c + slope * nearest + 0.5 * curvature * nearest * nearest);
+    }
+    if (aperiodicity >= ceiling) continue;
+    intomo_pitch_candidate candidate = {sample_rate_hz / ((double)tau + shift), aperiodicity};
+    const double candidate_cost_here = aperiodicity + OCTAVE_COST * log2((double)tau + shift);
     if (count < capacity) {
+      cost[count] = candidate_cost_here;
       out[count++] = candidate;
     } else {
       size_t worst = 0;
       for (size_t k = 1; k < count; k++)
-        if (out[k].aperiodicity > out[worst].aperiodicity) worst = k;
-      if (candidate.aperiodicity < out[worst].aperiodicity) out[worst] = candidate;
+        if (cost[k] > cost[worst]) worst = k;
+      if (candidate_cost_here < cost[worst]) {
+        out[worst] = candidate;
+        cost[worst] = candidate_cost_here;
+      }
     }
   }
+  *deepest_lag = deepest;
   if (count == 0) {
     out[0].f0_hz = sample_rate_hz / (double)deepest;
     out[0].aperiodicity = y->cmnd[deepest];
@@ -414,6 +599,258 @@ static intomo_status fix_jumps(intomo_pitch_track *t, const intomo_pitch_setting
   return INTOMO_OK;
 }
 
+/* The sum of squares of samples[start .. start + n), zeros outside the signal. */
+static double energy(const float *samples, size_t count, long long start, size_t n) {
+  long long lo = start < 0 ? 0 : start, hi = start + (long long)n;
+  if (hi > (long long)count) hi = (long long)count;
+  if (hi <= lo) return 0.0;
+  const float *x = samples + lo;
+  const size_t m = (size_t)(hi - lo);
+  double lane[LANES] = {0.0};
+  size_t j = 0;
+  for (; j + LANES <= m; j += LANES)
+    for (size_t l = 0; l < LANES; l++) lane[l] += (double)x[j + l] * x[j + l];
+  double sum = 0.0;
+  for (; j < m; j++) sum += (double)x[j] * x[j];
+  for (size_t l = 0; l < LANES; l++) sum += lane[l];
+  return sum;
+}
+
+/* --- the candidates at the full rate ---------------------------------------
+ *
+ * The decimated search proposes the lags; each candidate is then read where
+ * the full-rate search read it: at the dip of the full-rate d' nearest to the
+ * proposed lag, its aperiodicity d' there and its lag refined on the raw d.
+ * So the aperiodicities that the path and the voicing decision weigh are the
+ * full band's (a low-passed breathy voice looks more periodic than it is:
+ * reading them at 11 kHz voiced more frames that Praat calls unvoiced). One
+ * d(tau) costs W products, and d' needs sum_{j<=tau} d(j) =
+ * tau E_0 + sum_j E_j - 2 sum_j r(j), which prefix sums of the frame and of
+ * its squares give in W + tau operations: a handful of lags per candidate,
+ * not the whole function. */
+typedef struct full_frame {
+  size_t window, lag_min, lag_max, span; /* span = window + lag_max + 2 */
+  float *x;                              /* the frame, zeros outside the signal */
+  double *sum, *square;                  /* prefix sums of x and x^2, span + 1 */
+  double *square_sum;                    /* prefix sums of square, span + 2 */
+  double own_correlation;                /* sum_{i<W} x_i sum[i + 1] */
+} full_frame;
+
+static void full_frame_destroy(full_frame *f) {
+  free(f->x);
+  free(f->sum);
+  free(f->square);
+  free(f->square_sum);
+  memset(f, 0, sizeof *f);
+}
+
+static int full_frame_create(full_frame *f, size_t window, size_t lag_min, size_t lag_max) {
+  memset(f, 0, sizeof *f);
+  f->window = window;
+  f->lag_min = lag_min;
+  f->lag_max = lag_max;
+  f->span = window + lag_max + 2;
+  f->x = calloc(f->span + LANES, sizeof(float));
+  f->sum = calloc(f->span + 1, sizeof(double));
+  f->square = calloc(f->span + 1, sizeof(double));
+  f->square_sum = calloc(f->span + 2, sizeof(double));
+  if (!f->x || !f->sum || !f->square || !f->square_sum) {
+    full_frame_destroy(f);
+    return 0;
+  }
+  return 1;
+}
+
+INTOMO_VECTOR_LOOPS
+static void full_frame_load(full_frame *f, const float *samples, size_t count, long long start) {
+  if (start >= 0 && (size_t)start + f->span <= count) {
+    memcpy(f->x, samples + start, f->span * sizeof(float));
+  } else {
+    for (size_t j = 0; j < f->span; j++) {
+      const long long i = start + (long long)j;
+      f->x[j] = i >= 0 && (size_t)i < count ? samples[i] : 0.0f;
+    }
+  }
+  /* running sums in registers: three chains side by side */
+  double sum = 0.0, square = 0.0, square_sum = 0.0;
+  f->sum[0] = f->square[0] = f->square_sum[0] = 0.0;
+  for (size_t j = 0; j < f->span; j++) {
+    square_sum += square;
+    f->square_sum[j + 1] = square_sum;
+    sum += f->x[j];
+    square += (double)f->x[j] * f->x[j];
+    f->sum[j + 1] = sum;
+    f->square[j + 1] = square;
+  }
+  f->square_sum[f->span + 1] = square_sum + square;
+  double lane[LANES] = {0.0};
+  size_t i = 0;
+  for (; i + LANES <= f->window; i += LANES)
+    for (size_t l = 0; l < LANES; l++) lane[l] += (double)f->x[i + l] * f->sum[i + l + 1];
+  double own = 0.0;
+  for (; i < f->window; i++) own += (double)f->x[i] * f->sum[i + 1];
+  for (size_t l = 0; l < LANES; l++) own += lane[l];
+  f->own_correlation = own;
+}
+
+/* d(tau) = sum_{j<W} (x_j - x_{j+tau})^2, tau + W < span. In float, LANES
+ * partial sums of W / LANES terms each: the search's FFT correlation was
+ * float too, and its rounding was larger. */
+INTOMO_VECTOR_LOOPS
+static double full_difference(const full_frame *f, size_t tau) {
+  const float *a = f->x, *b = f->x + tau;
+  float lane[LANES] = {0.0f};
+  size_t j = 0;
+  for (; j + LANES <= f->window; j += LANES)
+    for (size_t l = 0; l < LANES; l++) {
+      const float e = a[j + l] - b[j + l];
+      lane[l] += e * e;
+    }
+  double sum = 0.0;
+  for (; j < f->window; j++) {
+    const double e = (double)a[j] - b[j];
+    sum += e * e;
+  }
+  for (size_t l = 0; l < LANES; l++) sum += lane[l];
+  return sum;
+}
+
+/* d(tau - 1), d(tau), d(tau + 1) in one pass over the frame. */
+INTOMO_VECTOR_LOOPS
+static void full_differences3(const full_frame *f, size_t tau, double out[3]) {
+  const float *a = f->x, *b = f->x + tau - 1;
+  float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f};
+  size_t j = 0;
+  for (; j + LANES <= f->window; j += LANES)
+    for (size_t l = 0; l < LANES; l++) {
+      const float x = a[j + l];
+      const float e0 = x - b[j + l], e1 = x - b[j + l + 1], e2 = x - b[j + l + 2];
+      l0[l] += e0 * e0;
+      l1[l] += e1 * e1;
+      l2[l] += e2 * e2;
+    }
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+  for (; j < f->window; j++) {
+    const double x = a[j], e0 = x - b[j], e1 = x - b[j + 1], e2 = x - b[j + 2];
+    s0 += e0 * e0;
+    s1 += e1 * e1;
+    s2 += e2 * e2;
+  }
+  for (size_t l = 0; l < LANES; l++) {
+    s0 += l0[l];
+    s1 += l1[l];
+    s2 += l2[l];
+  }
+  out[0] = s0;
+  out[1] = s1;
+  out[2] = s2;
+}
+
+/* sum_{j=1..tau} d(j) = tau E_0 + sum_j (Q[j+W] - Q[j]) - 2 sum_j r(j) (the
+ * energies through the prefix sums of Q), with
+ * sum_{j=1..tau} r(j) = sum_{i<W} x_i (S[i+tau+1] - S[i+1]) (S, Q the prefix
+ * sums of x and x^2; sum_i x_i S[i+1] is the frame's own, full_frame_load). */
+INTOMO_VECTOR_LOOPS
+static double full_cumulative(const full_frame *f, size_t tau) {
+  const size_t W = f->window;
+  const double *Q = f->square, *S = f->sum;
+  const double *QQ = f->square_sum;
+  double energies = (QQ[tau + W + 1] - QQ[W + 1]) - (QQ[tau + 1] - QQ[1]);
+  double correlation_lane[LANES] = {0.0};
+  size_t i = 0;
+  for (; i + LANES <= W; i += LANES)
+    for (size_t l = 0; l < LANES; l++) correlation_lane[l] += (double)f->x[i + l] * S[i + l + tau + 1];
+  double correlations = -f->own_correlation;
+  for (; i < W; i++) correlations += (double)f->x[i] * S[i + tau + 1];
+  for (size_t l = 0; l < LANES; l++) correlations += correlation_lane[l];
+  return fmax(0.0, (double)tau * Q[W] + energies - 2.0 * correlations);
+}
+
+/* The candidate at the dip of the full-rate d' nearest to lag_estimate:
+ * from its rounding, downhill at most `steps` lags, within lag_min + 1 ..
+ * lag_max - 1 (the full-rate search's range); d' at the dip, and the lag
+ * refined by parabolic interpolation of d, as yin_candidates does. */
+static intomo_pitch_candidate full_candidate(const full_frame *f, double rate_hz,
+                                             double lag_estimate, size_t steps) {
+  const long long lo = (long long)f->lag_min + 1, hi = (long long)f->lag_max - 1;
+  long long lag = llround(lag_estimate);
+  if (lag < lo) lag = lo;
+  if (lag > hi) lag = hi;
+  /* d and the cumulative sum at lag - 1, lag, lag + 1 */
+  double three[3];
+  full_differences3(f, (size_t)lag, three);
+  double d_before = three[0], d_here = three[1], d_after = three[2];
+  double c_before = full_cumulative(f, (size_t)lag - 1);
+  double c_here = c_before + d_here, c_after = c_here + d_after;
+#define NORMALISED(d, c, t) ((c) > 0.0 ? (d) * (double)(t) / (c) : 1.0)
+  for (size_t step = 0; step < steps; step++) {
+    const double n_before = NORMALISED(d_before, c_before, lag - 1);
+    const double n_here = NORMALISED(d_here, c_here, lag);
+    const double n_after = NORMALISED(d_after, c_after, lag + 1);
+    if (n_before < n_here && n_before <= n_after && lag - 1 > lo) {
+      lag--;
+      d_after = d_here;
+      c_after = c_here;
+      d_here = d_before;
+      c_here = c_before;
+      c_before = c_here - d_here;
+      d_before = full_difference(f, (size_t)lag - 1);
+    } else if (n_after < n_here && lag + 1 < hi) {
+      lag++;
+      d_before = d_here;
+      c_before = c_here;
+      d_here = d_after;
+      c_here = c_after;
+      d_after = full_difference(f, (size_t)lag + 1);
+      c_after = c_here + d_after;
+    } else {
+      break;
+    }
+  }
+  double shift = 0.0, denominator = d_before - 2.0 * d_here + d_after;
+  if (denominator > 0.0) shift = 0.5 * (d_before - d_after) / denominator;
+  if (shift > 0.5) shift = 0.5;
+  if (shift < -0.5) shift = -0.5;
+  intomo_pitch_candidate candidate = {rate_hz / ((double)lag + shift),
+                                      NORMALISED(d_here, c_here, lag)};
+#undef NORMALISED
+  return candidate;
+}
+
+/* Where no candidate is below the ceiling, the full-rate search's stand-in
+ * was the global minimum of d', which in a noisy frame is any of many
+ * shallow dips: the least d' over every lag within `half` of lag_centre,
+ * read as full_candidate reads a dip. */
+static intomo_pitch_candidate full_scan(const full_frame *f, double rate_hz, double lag_centre,
+                                        size_t half) {
+  enum { MOST = 2 * 32 + 3 };
+  const long long lo = (long long)f->lag_min + 1, hi = (long long)f->lag_max - 1;
+  if (half > 32) half = 32;
+  long long first = llround(lag_centre) - (long long)half, last = first + 2 * (long long)half;
+  if (first < lo) first = lo;
+  if (last > hi) last = hi;
+  if (last < first) last = first;
+  double d[MOST] = {0.0}, normalised[MOST] = {0.0};
+  double cumulative = full_cumulative(f, (size_t)first - 1);
+  const size_t n = (size_t)(last - first) + 3; /* first - 1 .. last + 1 */
+  for (size_t k = 0; k < n; k++) {
+    const size_t tau = (size_t)first - 1 + k;
+    d[k] = full_difference(f, tau);
+    if (k > 0) cumulative += d[k];
+    normalised[k] = cumulative > 0.0 ? d[k] * (double)tau / cumulative : 1.0;
+  }
+  size_t best = 1;
+  for (size_t k = 2; k + 1 < n; k++)
+    if (normalised[k] < normalised[best]) best = k;
+  double shift = 0.0, denominator = d[best - 1] - 2.0 * d[best] + d[best + 1];
+  if (denominator > 0.0) shift = 0.5 * (d[best - 1] - d[best + 1]) / denominator;
+  if (shift > 0.5) shift = 0.5;
+  if (shift < -0.5) shift = -0.5;
+  intomo_pitch_candidate candidate = {rate_hz / ((double)(first - 1) + (double)best + shift),
+                                      normalised[best]};
+  return candidate;
+}
+
 intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
                                const intomo_pitch_settings *s, size_t frame_count,
                                intomo_pitch_track *t, intomo_error *err) {
@@ -425,11 +862,24 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
   t->voiced = calloc(frame_count, 1);
   t->candidates = calloc(frame_count * INTOMO_PITCH_MAX_CANDIDATES, sizeof(intomo_pitch_candidate));
   t->candidate_count = calloc(frame_count, 1);
+  const size_t q = decimation_factor(rate, s->f0_max_hz);
+  const double search_rate = rate / (double)q;
+  size_t search_count = count;
+  float *decimated = q > 1 ? decimate(samples, count, q, &search_count) : NULL;
+  const float *search = q > 1 ? decimated : samples;
   yin_state y;
-  int have_yin = yin_create(&y, rate, s->f0_min_hz, s->f0_max_hz);
-  if (!have_yin || !t->f0_hz || !t->aperiodicity || !t->level_db || !t->voiced ||
-      !t->candidates || !t->candidate_count) {
+  int have_yin = yin_create(&y, search_rate, s->f0_min_hz, s->f0_max_hz);
+  /* the full-rate search's window and lag range (yin_create at the full rate) */
+  size_t full_lag_min = (size_t)floor(rate / s->f0_max_hz);
+  if (full_lag_min < 2) full_lag_min = 2;
+  const size_t full_lag_max = (size_t)ceil(rate / s->f0_min_hz) + 1;
+  full_frame full;
+  int have_full = q > 1 ? full_frame_create(&full, full_lag_max, full_lag_min, full_lag_max) : 0;
+  if (!have_yin || (q > 1 && (!decimated || !have_full)) || !t->f0_hz || !t->aperiodicity ||
+      !t->level_db || !t->voiced || !t->candidates || !t->candidate_count) {
     if (have_yin) yin_destroy(&y);
+    if (have_full) full_frame_destroy(&full);
+    free(decimated);
     intomo_pitch_destroy(t);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "out of memory for the pitch tracker");
   }
@@ -438,32 +888,56 @@ intomo_status intomo_pitch_run(const float *samples, size_t count, double rate,
    * for the lag of the previous frame's best candidate (the longest lag when
    * that was aperiodic), so F0 is not read early on a rise or late on a fall. */
   double lag_guess = (double)y.lag_max;
-  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)y.window / rate) * rate);
+  const size_t level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)full_lag_max / rate) * rate);
   double peak_db = LEVEL_FLOOR_DB;
   for (size_t i = 0; i < frame_count; i++) {
-    long long centre = llround((double)i * s->hop_s * rate);
-    yin_difference(&y, samples, count, centre - llround(0.5 * ((double)y.window + lag_guess)));
+    const long long centre_search = llround((double)i * s->hop_s * search_rate);
+    const long long start = centre_search - llround(0.5 * ((double)y.window + lag_guess));
+    yin_difference(&y, search, search_count, start);
     intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
-    size_t k = yin_candidates(&y, rate, c, INTOMO_PITCH_MAX_CANDIDATES);
+    size_t deepest = 0;
+    size_t k = yin_candidates(&y, search_rate, q, c, INTOMO_PITCH_MAX_CANDIDATES, &deepest);
+    if (q > 1) {
+      full_frame_load(&full, samples, count, start * (long long)q);
+      intomo_pitch_candidate refined[INTOMO_PITCH_MAX_CANDIDATES];
+      double proposed[INTOMO_PITCH_MAX_CANDIDATES];
+      for (size_t a = 0; a < k; a++) {
+        proposed[a] = c[a].f0_hz;
+        refined[a] = full_candidate(&full, rate, rate / c[a].f0_hz, q);
+      }
+      size_t kept = 0;
+      for (size_t a = 0; a < k; a++)
+        if (refined[a].aperiodicity < CANDIDATE_CEILING) c[kept++] = refined[a];
+      if (kept == 0) {
+        /* none below the ceiling: as the full-rate search, the global minimum
+         * of d', looked for around the decimated search's dips and minimum */
+        intomo_pitch_candidate global = full_scan(&full, rate, (double)(deepest * q), q);
+        for (size_t a = 0; a < k; a++) {
+          intomo_pitch_candidate other = full_scan(&full, rate, rate / proposed[a], q);
+          if (other.aperiodicity < global.aperiodicity) global = other;
+        }
+        c[kept++] = global;
+      }
+      k = kept;
+    }
     t->candidate_count[i] = (unsigned char)k;
     size_t best = 0;
     const double highest = highest_f0(c, k);
     for (size_t a = 1; a < k; a++)
       if (candidate_cost(&c[a], highest) < candidate_cost(&c[best], highest)) best = a;
-    lag_guess = c[best].aperiodicity < s->voicing_threshold ? rate / c[best].f0_hz
+    lag_guess = c[best].aperiodicity < s->voicing_threshold ? search_rate / c[best].f0_hz
                                                             : (double)y.lag_max;
-    double sum = 0.0;
-    size_t n = 0;
-    for (long long j = centre - (long long)level_half; j <= centre + (long long)level_half; j++) {
-      if (j >= 0 && (size_t)j < count) sum += (double)samples[j] * samples[j];
-      n++;
-    }
-    double rms = sqrt(sum / (double)n);
+    /* the level, at the full rate */
+    const long long centre = llround((double)i * s->hop_s * rate);
+    const size_t n = 2 * level_half + 1;
+    double rms = sqrt(energy(samples, count, centre - (long long)level_half, n) / (double)n);
     double db = rms > 0.0 ? 20.0 * log10(rms) : LEVEL_FLOOR_DB;
     t->level_db[i] = db < LEVEL_FLOOR_DB ? LEVEL_FLOOR_DB : db;
     peak_db = fmax(peak_db, t->level_db[i]);
   }
   yin_destroy(&y);
+  if (have_full) full_frame_destroy(&full);
+  free(decimated);
   t->gate_db = fmax(peak_db - s->silence_below_peak_db, s->silence_absolute_db);
   intomo_status status = viterbi(t, s, err);
   if (status == INTOMO_OK) status = fix_jumps(t, s, err);

@@ -3,7 +3,9 @@
  * YIN candidates per frame (several dips of the cumulative-mean normalised
  * difference function, computed through an FFT), an unvoiced candidate, and
  * one Viterbi path over the whole input with octave, octave-jump and
- * voiced/unvoiced costs (Boersma 1993; Mauch & Dixon 2014).
+ * voiced/unvoiced costs (Boersma 1993; Mauch & Dixon 2014). The search for
+ * the candidates' lags runs on the input decimated to about 11 kHz; each
+ * candidate is then read on the full-rate difference function.
  */
 #ifndef INTOMO_PITCH_H
 #define INTOMO_PITCH_H
