@@ -191,10 +191,20 @@ intomo_status intomo_capture_open(const intomo_capture_options *options, intomo_
   input.channelCount = 1;
   input.sampleFormat = paInt16;
   input.suggestedLatency = info ? info->defaultLowInputLatency : 0.05;
-  PaError pa = Pa_IsFormatSupported(&input, NULL, rate_hz);
+  /* (A device without mono is PortAudio's to adapt: its ALSA back end opens
+   * the device's fewest channels and hands over the first.) */
+  double open_rate_hz = rate_hz;
+  PaError pa = Pa_IsFormatSupported(&input, NULL, open_rate_hz);
+  /* A device opened directly (ALSA hw:) may refuse 44.1 kHz: when the user
+   * did not ask for a rate, record at the device's own. */
+  if (pa == paInvalidSampleRate && !(options && options->rate_hz > 0.0) && info &&
+      info->defaultSampleRate >= 8000.0 && info->defaultSampleRate <= 192000.0) {
+    open_rate_hz = floor(info->defaultSampleRate + 0.5);
+    pa = Pa_IsFormatSupported(&input, NULL, open_rate_hz);
+  }
   if (pa == paNoError)
-    pa = Pa_OpenStream(&capture->stream, &input, NULL, rate_hz, paFramesPerBufferUnspecified,
-                       paNoFlag, NULL, NULL);
+    pa = Pa_OpenStream(&capture->stream, &input, NULL, open_rate_hz,
+                       paFramesPerBufferUnspecified, paNoFlag, NULL, NULL);
   quiet_end(saved);
   if (pa != paNoError) {
     status = intomo_error_set(
@@ -204,7 +214,7 @@ intomo_status intomo_capture_open(const intomo_capture_options *options, intomo_
     free(capture);
     return status;
   }
-  capture->rate_hz = rate_hz;
+  capture->rate_hz = open_rate_hz;
   *out = capture;
   return INTOMO_OK;
 }

@@ -38,7 +38,9 @@ typedef struct intomo_capture_options {
   double rate_hz;     /* 0: 44100, else 8000 .. 192000 */
 } intomo_capture_options;
 
-/* Opens the device for 16-bit mono capture (not started yet). Errors: no
+/* Opens the device for 16-bit mono capture (not started yet). A device
+ * that refuses the default rate (options->rate_hz 0) records at its own
+ * (intomo_capture_rate_hz says which). Errors: no
  * input device, an unknown or ambiguous name, a rate the device refuses, a
  * busy device (INTOMO_ERR_IO, naming the device). */
 intomo_status intomo_capture_open(const intomo_capture_options *options, intomo_capture **out,
