@@ -307,6 +307,7 @@ void intomo_take_monitor_update(intomo_take_monitor *monitor, const int16_t *sam
   if (monitor->block_count == 0 || level.peak_dbfs > monitor->peak_dbfs)
     monitor->peak_dbfs = level.peak_dbfs;
   monitor->clipped_count += level.clipped_count;
+  monitor->last_level = level;
   monitor->block_count++;
   const double block_s = monitor->rate_hz > 0.0 ? (double)frame_count / monitor->rate_hz : 0.0;
   if (level.rms_dbfs >= intomo_take_voice_threshold_dbfs(monitor)) {

@@ -76,16 +76,6 @@ static void quat_conj(const double a[4], double q[4]) {
   q[3] = a[3];
 }
 
-static void quat_normalise(double q[4]) {
-  const double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-  if (!(n > 0.0)) {
-    q[0] = q[1] = q[2] = 0.0;
-    q[3] = 1.0;
-    return;
-  }
-  for (int k = 0; k < 4; k++) q[k] /= n;
-}
-
 /* The rotation of a world matrix (columns normalised; scales returned). */
 static void world_rotation(const double m[16], double q[4], double scale[3]) {
   double c[3][3];
@@ -824,8 +814,8 @@ intomo_status intomo_character_pose_path(const intomo_character *c,
     quat_mul(fore_parent_conj, change, t);
     quat_mul(t, fore_parent, t);
     quat_mul(t, c->nodes[c->forearm].local_rotation, fore_out);
-    quat_normalise(upper_out);
-    quat_normalise(fore_out);
+    intomo_quaternion_normalise(upper_out);
+    intomo_quaternion_normalise(fore_out);
     if (i > 0)
       for (int k = 0; k < 2; k++) {
         double *q = rotations + 8 * i + 4 * k;

@@ -18,11 +18,16 @@ static const int DECODE_MAX_CHANNELS = 1024;
 static const double DEFAULT_MAX_DURATION_S = 600.0;
 static const size_t DEFAULT_MAX_INPUT_BYTES = (size_t)1 << 30;
 
-/* A read-only view of bytes for sf_open_virtual. */
+/* Bytes in memory as a file for sf_open_virtual: a read-only view of the
+ * caller's bytes (decoding), or a buffer that grows as libsndfile writes
+ * (encoding; `buffer` is then owned and `bytes` points into it). */
 typedef struct memory_stream {
   const unsigned char *bytes;
   sf_count_t size;
   sf_count_t position;
+  unsigned char *buffer; /* writable streams only */
+  sf_count_t capacity;
+  int writable, failed;
 } memory_stream;
 
 static sf_count_t memory_get_length(void *user) {
@@ -50,8 +55,25 @@ static sf_count_t memory_read(void *ptr, sf_count_t count, void *user) {
 }
 
 static sf_count_t memory_write(const void *ptr, sf_count_t count, void *user) {
-  (void)ptr; (void)count; (void)user;
-  return 0;
+  memory_stream *m = user;
+  if (!m->writable || count <= 0) return 0;
+  const sf_count_t end = m->position + count;
+  if (end > m->capacity) {
+    sf_count_t capacity = m->capacity ? m->capacity : 65536;
+    while (capacity < end) capacity *= 2;
+    unsigned char *grown = realloc(m->buffer, (size_t)capacity);
+    if (!grown) {
+      m->failed = 1;
+      return 0;
+    }
+    m->buffer = grown;
+    m->bytes = grown;
+    m->capacity = capacity;
+  }
+  memcpy(m->buffer + m->position, ptr, (size_t)count);
+  m->position = end;
+  if (end > m->size) m->size = end;
+  return count;
 }
 
 static sf_count_t memory_tell(void *user) { return ((memory_stream *)user)->position; }
@@ -256,7 +278,7 @@ static intomo_status decode_memory(const void *bytes, size_t byte_count, const c
                             display_name(name));
   if (byte_count == 0)
     return intomo_error_set(err, INTOMO_ERR_FORMAT, "%s: the file is empty", display_name(name));
-  memory_stream stream = {bytes, (sf_count_t)byte_count, 0};
+  memory_stream stream = {bytes, (sf_count_t)byte_count, 0, NULL, 0, 0, 0};
   SF_VIRTUAL_IO io = {memory_get_length, memory_seek, memory_read, memory_write, memory_tell};
   SF_INFO info;
   memset(&info, 0, sizeof info);
@@ -369,57 +391,6 @@ intomo_status intomo_audio_decode_file_with(const char *path,
   return status;
 }
 
-/* A growing buffer that sf_open_virtual writes into. */
-typedef struct memory_sink {
-  unsigned char *bytes;
-  sf_count_t size, capacity, position;
-  int failed;
-} memory_sink;
-
-static sf_count_t sink_get_length(void *user) { return ((memory_sink *)user)->size; }
-
-static sf_count_t sink_seek(sf_count_t offset, int whence, void *user) {
-  memory_sink *m = user;
-  const sf_count_t base = whence == SEEK_SET ? 0 : whence == SEEK_CUR ? m->position : m->size;
-  const sf_count_t target = base + offset;
-  if (target < 0 || target > m->size) return -1;
-  m->position = target;
-  return m->position;
-}
-
-static sf_count_t sink_read(void *ptr, sf_count_t count, void *user) {
-  memory_sink *m = user;
-  const sf_count_t left = m->size - m->position;
-  if (count > left) count = left;
-  if (count <= 0) return 0;
-  memcpy(ptr, m->bytes + m->position, (size_t)count);
-  m->position += count;
-  return count;
-}
-
-static sf_count_t sink_write(const void *ptr, sf_count_t count, void *user) {
-  memory_sink *m = user;
-  if (count <= 0) return 0;
-  const sf_count_t end = m->position + count;
-  if (end > m->capacity) {
-    sf_count_t capacity = m->capacity ? m->capacity : 65536;
-    while (capacity < end) capacity *= 2;
-    unsigned char *grown = realloc(m->bytes, (size_t)capacity);
-    if (!grown) {
-      m->failed = 1;
-      return 0;
-    }
-    m->bytes = grown;
-    m->capacity = capacity;
-  }
-  memcpy(m->bytes + m->position, ptr, (size_t)count);
-  m->position = end;
-  if (end > m->size) m->size = end;
-  return count;
-}
-
-static sf_count_t sink_tell(void *user) { return ((memory_sink *)user)->position; }
-
 intomo_status intomo_audio_encode_memory(const int16_t *samples, size_t frame_count,
                                          double rate_hz, intomo_audio_encoding encoding,
                                          intomo_bytes *out, intomo_error *err) {
@@ -436,11 +407,12 @@ intomo_status intomo_audio_encode_memory(const int16_t *samples, size_t frame_co
   info.format = encoding == INTOMO_ENCODING_FLAC         ? SF_FORMAT_FLAC | SF_FORMAT_PCM_16
                 : encoding == INTOMO_ENCODING_OGG_VORBIS ? SF_FORMAT_OGG | SF_FORMAT_VORBIS
                                                          : SF_FORMAT_WAV | SF_FORMAT_PCM_16;
-  memory_sink sink = {0};
-  SF_VIRTUAL_IO io = {sink_get_length, sink_seek, sink_read, sink_write, sink_tell};
+  memory_stream sink = {0};
+  sink.writable = 1;
+  SF_VIRTUAL_IO io = {memory_get_length, memory_seek, memory_read, memory_write, memory_tell};
   SNDFILE *file = sf_open_virtual(&io, SFM_WRITE, &info, &sink);
   if (!file) {
-    free(sink.bytes);
+    free(sink.buffer);
     return intomo_error_set(err, INTOMO_ERR_INTERNAL, "encode: libsndfile cannot write it: %s",
                             sf_strerror(NULL));
   }
@@ -451,11 +423,11 @@ intomo_status intomo_audio_encode_memory(const int16_t *samples, size_t frame_co
   const sf_count_t written = sf_write_short(file, samples, (sf_count_t)frame_count);
   const int close_status = sf_close(file);
   if (written != (sf_count_t)frame_count || close_status != 0 || sink.failed) {
-    free(sink.bytes);
+    free(sink.buffer);
     return intomo_error_set(err, sink.failed ? INTOMO_ERR_NO_MEMORY : INTOMO_ERR_INTERNAL,
                             "encode: writing %zu samples failed", frame_count);
   }
-  out->data = sink.bytes;
+  out->data = sink.buffer;
   out->size = (size_t)sink.size;
   return INTOMO_OK;
 }

@@ -31,6 +31,10 @@ void intomo_quaternion_from_columns(const double x[3], const double y[3], const 
     q[1] = (z[1] + y[2]) / s;
     q[2] = 0.25 * s;
   }
+  intomo_quaternion_normalise(q);
+}
+
+void intomo_quaternion_normalise(double q[4]) {
   const double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
   if (!(n > 0.0)) {
     q[0] = q[1] = q[2] = 0.0;

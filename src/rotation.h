@@ -13,6 +13,9 @@ extern "C" {
 void intomo_quaternion_from_columns(const double x[3], const double y[3], const double z[3],
                                     double q[4]);
 
+/* Scales q to unit length; a zero (or non-finite) q becomes the identity. */
+void intomo_quaternion_normalise(double q[4]);
+
 #ifdef __cplusplus
 }
 #endif

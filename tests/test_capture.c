@@ -69,6 +69,7 @@ static void test_monitor(void) {
   feed(&m, 1, 0.0);
   CHECK(m.silence_reached);
   CHECK_NEAR(m.peak_dbfs, 20.0 * log10(0.1), 0.05);
+  CHECK_NEAR(m.last_level.rms_dbfs, -120.0, 1e-9); /* the latest block: silence */
 
   /* A noisy room: the floor rises, so hiss at -40 dBFS is not voice, and a
    * voice 15 dB over it is. */

@@ -82,6 +82,7 @@ typedef struct intomo_take_monitor {
   double silence_s;            /* how long it has been below it since voice */
   double peak_dbfs;            /* the loudest sample of the take */
   size_t clipped_count;        /* samples at full scale in the take */
+  intomo_level last_level;     /* the latest block's (for a level meter) */
   size_t block_count;
   int voice_heard;
   int silence_reached;         /* voice was heard, then silence lasted stop_silence_s */

@@ -118,11 +118,20 @@ static int numbered_path(const char *path, int number, const char *new_extension
   return n > 0 && (size_t)n < size;
 }
 
-/* The files of take N. */
+/* The files of take N ("" for those not written). */
 typedef struct take_paths {
   char output[PATH_SIZE], bin[PATH_SIZE], wav[PATH_SIZE];
   char csv[PATH_SIZE], report[PATH_SIZE], plot[PATH_SIZE], html[PATH_SIZE];
 } take_paths;
+
+enum { TAKE_FILE_COUNT = 7 };
+
+/* Every file of a take, the WAV first. */
+static void take_files(const take_paths *p, const char *files[TAKE_FILE_COUNT]) {
+  const char *all[TAKE_FILE_COUNT] = {p->wav,    p->output, p->bin, p->csv,
+                                      p->report, p->plot,   p->html};
+  memcpy(files, all, sizeof all);
+}
 
 static int exists(const char *path) {
   struct stat st;
@@ -159,8 +168,11 @@ static int check_writable_directory(const char *path) {
 }
 
 static int take_exists(const take_paths *p) {
-  return exists(p->output) || exists(p->bin) || exists(p->wav) || exists(p->csv) ||
-         exists(p->report) || exists(p->plot) || exists(p->html);
+  const char *files[TAKE_FILE_COUNT];
+  take_files(p, files);
+  for (int i = 0; i < TAKE_FILE_COUNT; i++)
+    if (exists(files[i])) return 1;
+  return 0;
 }
 
 /* The first take number from `from` on whose files are all new. */
@@ -253,9 +265,8 @@ static take_end record_take(const cli_options *o, intomo_capture *capture, int k
     const double elapsed_s = (double)take->count / rate_hz;
     if (monitor->clipped_count > clipped_before) clipped_until_s = elapsed_s + 1.0;
     if (meter && monitor->block_count % 3 == 0) {
-      intomo_level level;
-      intomo_level_measure(block, n, &level);
-      draw_meter(&level, elapsed_s, elapsed_s < clipped_until_s, monitor->voice_heard);
+      draw_meter(&monitor->last_level, elapsed_s, elapsed_s < clipped_until_s,
+                 monitor->voice_heard);
     }
     if (interrupt_count >= 2) {
       end = TAKE_ABORT;
@@ -369,15 +380,14 @@ int cli_run_record(cli_options *o) {
   take_paths paths;
   int number = next_free_take(o, 1, &paths);
   if (!number) return cli_fail("%s: a take's file name would be too long%s", o->output, "");
-  const char *others[5] = {paths.output, paths.csv, paths.report, paths.plot, paths.html};
-  for (int i = 0; i < 5; i++)
-    if (strcmp(others[i], paths.wav) == 0)
+  const char *files[TAKE_FILE_COUNT];
+  take_files(&paths, files);
+  for (int i = 1; i < TAKE_FILE_COUNT; i++)
+    if (strcmp(files[i], paths.wav) == 0)
       return cli_fail("%s: the take's audio is written there; give the outputs other names%s",
                       paths.wav, "");
-  const char *set[7] = {paths.output, paths.bin, paths.wav, paths.csv, paths.report, paths.plot,
-                        paths.html};
-  for (int i = 0; i < 7; i++)
-    if (check_writable_directory(set[i])) return 1;
+  for (int i = 0; i < TAKE_FILE_COUNT; i++)
+    if (check_writable_directory(files[i])) return 1;
   intomo_character character = {0};
   if (o->character && cli_load_character(o, &character)) return 1;
   intomo_error err;
