@@ -69,4 +69,4 @@ refuses "a .vrm clip of a plain .glb character" "needs a VRM character" "$work/o
 refuses "a missing character file" "No such file" "$in/char-none.glb" -- \
   fit "$wav" --character "$in/char-none.glb" -o "$work/out/clip.glb"
 
-refusal_summary
+summary

@@ -71,4 +71,4 @@ cp "$work/in/keep.glb" "$work/in/keep.before"
 cmp -s "$work/in/keep.glb" "$work/in/keep.before" && ok || bad "a failed run changed an existing clip"
 ls -a "$work/in" | grep -q '\.intomo-' && bad "temporary files left behind" || ok
 
-refusal_summary
+summary

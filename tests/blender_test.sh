@@ -17,68 +17,42 @@
 #
 # Exit status: 0 pass, 1 some check fails, 2 setup problem (blender missing).
 set -u
-
-if [ "$#" -ne 3 ]; then
-  echo "usage: bash $0 PATH_TO_intomo_cli SOURCE_DIR BUILD_DIR" >&2
-  exit 2
-fi
-cli=$1
-source_dir=$2
-build_dir=$3
-check="$source_dir/tests/blender_check.py"
-voice="$source_dir/samples/three-accents.wav"
-
-if [ ! -x "$cli" ]; then
-  echo "blender: $cli: no such executable" >&2
-  exit 1
-fi
-if ! command -v blender >/dev/null 2>&1; then
-  echo "blender: setup: blender is not installed (Debian package blender; scripts/install-deps)" >&2
-  exit 2
-fi
+. "$(dirname "$0")/lib.sh"
+cli_test_begin blender "" "$@"
+check="$src/tests/blender_check.py"
+voice="$src/samples/three-accents.wav"
+need_program blender "Debian package blender; scripts/install-deps"
 echo "blender: $(blender --version 2>/dev/null | head -n 1)"
 
 shopt -s nullglob
-characters=("$source_dir"/tests/data/characters/*.glb
-            "$source_dir"/tests/data/characters/*.gltf
-            "$source_dir"/tests/data/characters/*.vrm)
+characters=("$src"/tests/data/characters/*.glb
+            "$src"/tests/data/characters/*.gltf
+            "$src"/tests/data/characters/*.vrm)
 shopt -u nullglob
+make_work "$build"
 
-mkdir -p "$build_dir" || exit 1
-tmp=$(mktemp -d "$build_dir/blender_test.XXXXXX") || exit 1
-
-passed=0
-failed=0
 # run_one NAME [--character FILE]
 run_one() {
-  local name=$1 clip="$tmp/$1.glb" csv="$tmp/$1.csv" json="$tmp/$1.json" log="$tmp/$1.log"
+  local name=$1 clip="$work/$1.glb" csv="$work/$1.csv" json="$work/$1.json"
+  local log="$work/$1.blender.log"
   shift
-  if ! "$cli" fit "$voice" "$@" -o "$clip" --csv "$csv" --report "$json" >"$log" 2>&1; then
-    echo "FAIL $name: intomo fit $* failed:"
-    sed 's/^/  /' "$log"
-    failed=$((failed + 1))
-    return
-  fi
-  if [ ! -s "$clip" ] || [ ! -s "$csv" ] || [ ! -s "$json" ]; then
-    echo "FAIL $name: intomo fit exited 0 but did not write $clip, $csv and $json"
-    failed=$((failed + 1))
+  fit_clip "$cli" "$voice" "$clip" --csv "$csv" --report "$json" "$@" || return
+  if [ ! -s "$csv" ] || [ ! -s "$json" ]; then
+    bad "$name: intomo fit exited 0 but did not write $csv and $json"
     return
   fi
   # Blender's own chatter (its banner, the importer's progress) is dropped;
   # the check's lines start with the clip's name or "blender_check:".
   blender -b --factory-startup --python-exit-code 1 \
-    --python "$check" -- "$clip" "$csv" "$json" >"$tmp/$name.blender.log" 2>&1
+    --python "$check" -- "$clip" "$csv" "$json" >"$log" 2>&1
   local status=$?
-  grep -F -e "$name.glb: " -e "blender_check: " -e Error -e Traceback "$tmp/$name.blender.log" |
-    sed 's/^/  /'
-  if [ "$status" -eq 0 ] && grep -qF "$name.glb: SKIP:" "$tmp/$name.blender.log"; then
+  grep -F -e "$name.glb: " -e "blender_check: " -e Error -e Traceback "$log" | sed 's/^/  /'
+  if [ "$status" -eq 0 ] && grep -qF "$name.glb: SKIP:" "$log"; then
     echo "SKIP $name (no hand joint)"
-  elif [ "$status" -eq 0 ] && grep -qF "$name.glb: PASS:" "$tmp/$name.blender.log"; then
-    echo "PASS $name"
-    passed=$((passed + 1))
+  elif [ "$status" -eq 0 ] && grep -qF "$name.glb: PASS:" "$log"; then
+    ok "$name"
   else
-    echo "FAIL $name: blender exited with status $status (log: $tmp/$name.blender.log)"
-    failed=$((failed + 1))
+    bad "$name: blender exited with status $status (log: $log)"
   fi
 }
 
@@ -89,19 +63,9 @@ for file in "${characters[@]}"; do
 done
 # A skinned character with animations of its own, Mixamo names and its
 # armature scaled by 0.01 (tests/node/make_character_variants.mjs).
-if command -v node >/dev/null 2>&1 &&
-   node "$source_dir/tests/node/make_character_variants.mjs" "$tmp/variants" --only mage-mixamo-scale0.01 >"$tmp/variants.log" 2>&1; then
-  run_one variant-mage-mixamo-scale0.01 --character "$tmp/variants/mage-mixamo-scale0.01.glb"
+if command -v node >/dev/null 2>&1 && make_variants "$work/variants" --only mage-mixamo-scale0.01; then
+  run_one variant-mage-mixamo-scale0.01 --character "$work/variants/mage-mixamo-scale0.01.glb"
 else
-  echo "FAIL variant-mage-mixamo-scale0.01: tests/node/make_character_variants.mjs failed:"
-  sed 's/^/  /' "$tmp/variants.log" 2>/dev/null
-  failed=$((failed + 1))
+  bad "variant-mage-mixamo-scale0.01: no variant (node, or tests/node/make_character_variants.mjs)"
 fi
-
-if [ "$failed" -eq 0 ]; then
-  rm -rf -- "$tmp"
-else
-  echo "blender: clips kept in $tmp"
-fi
-echo "blender: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

@@ -7,14 +7,10 @@
 #
 # usage: bash chain_audio_test.sh INTOMO_CLI SYNTH_VOICE BUILD_DIR
 set -u
-
-if [ $# -ne 3 ]; then
-  echo "usage: bash chain_audio_test.sh INTOMO_CLI SYNTH_VOICE BUILD_DIR" >&2
-  exit 2
-fi
-cli=$1
-synth=$2
-build=$3
+. "$(dirname "$0")/lib.sh"
+test_begin chain_audio 3 3 "INTOMO_CLI SYNTH_VOICE BUILD_DIR" "$@"
+cli=$1 synth=$2 build=$3
+make_work "$build"
 
 readonly PAD=0.15          # silence before and after the voice, seconds
 readonly MIN_R2=0.97       # the issue's bar for the whole CLI from audio
@@ -23,9 +19,6 @@ readonly VIA_TOLERANCE=0.03
 # seed:segments
 cases="11:1 12:2 13:2 14:3 15:3 16:5"
 
-tmp=$(mktemp -d "$build/chain_audio.XXXXXX") || { echo "chain_audio: cannot mktemp" >&2; exit 1; }
-passed=0
-failed=0
 
 # R² of the CSV's speed against the truth speed at the same motion time
 # (audio_time_s - PAD), both normalised to unit area over the CSV's rows.
@@ -71,7 +64,7 @@ r_squared() { # truth.csv x.csv
 for c in $cases; do
   seed=${c%%:*}
   segments=${c##*:}
-  dir="$tmp/seed$seed-m$segments"
+  dir="$work/seed$seed-m$segments"
   mkdir -p "$dir"
   why=""
   r2="-"
@@ -119,19 +112,11 @@ for c in $cases; do
   fi
 
   if [ -z "$why" ]; then
-    passed=$((passed + 1))
-    echo "ok   seed $seed segments $segments R² $r2${via_note:+ ($via_note)}"
+    ok "seed $seed segments $segments R² $r2${via_note:+ ($via_note)}"
   else
-    failed=$((failed + 1))
     case $why in *segment:*) via_note="" ;; esac
-    echo "FAIL seed $seed segments $segments R² $r2: $why${via_note:+ ($via_note)}"
+    bad "seed $seed segments $segments R² $r2: $why${via_note:+ ($via_note)}"
   fi
 done
 
-echo "chain_audio: $passed passed, $failed failed"
-if [ "$failed" -eq 0 ]; then
-  rm -rf "$tmp"
-  exit 0
-fi
-echo "chain_audio: files kept in $tmp" >&2
-exit 1
+summary

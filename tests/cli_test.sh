@@ -4,12 +4,9 @@
 # input and the reason, no output left behind).
 # usage: cli_test.sh INTOMO SOURCE_DIR BUILD_DIR
 set -u
-cli=$1 src=$2 build=$3
-work=$(mktemp -d "$build/cli-test.XXXXXX")
-trap 'rm -rf "$work"' EXIT
-passed=0 failed=0
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
+. "$(dirname "$0")/lib.sh"
+cli_test_begin cli "" "$@"
+make_work "$build"
 
 # CSV rows: first at the start, last at the target, within 1e-6 m.
 check_ends() { # csv sx sy sz tx ty tz
@@ -22,8 +19,7 @@ check_ends() { # csv sx sy sz tx ty tz
           if (abs(f[3]-tx) > 1e-6 || abs(f[4]-ty) > 1e-6 || abs(f[5]-tz) > 1e-6) exit 5 }' "$1"
 }
 
-samples=("$src"/samples/*.wav)
-[ -e "${samples[0]}" ] || { echo "no samples in $src/samples" >&2; exit 1; }
+samples_of "$src"
 for wav in "${samples[@]}"; do
   name=$(basename "$wav" .wav)
   if "$cli" fit "$wav" -o "$work/$name.glb" --csv "$work/$name.csv" -q 2>"$work/err"; then ok
@@ -415,5 +411,4 @@ cmp -s "$work/keep.glb" "$work/keep.before" && ok || bad "failed run changed an 
 cmp -s "$work/keep.glb" "$work/keep.before" && ok || bad "a failed CSV write changed the clip"
 ls -a "$work" | grep -q '\.intomo-' && bad "temporary files left: $(ls -a "$work" | grep intomo-)" || ok
 
-echo "cli: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

@@ -203,4 +203,4 @@ for user in "${users[@]}"; do
   rm -f "$in/big.glb" "$in/big.gltf"
 done
 
-refusal_summary
+summary

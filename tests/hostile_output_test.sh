@@ -15,7 +15,7 @@ set -u
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 src=$(cd "$2" && pwd)
 . "$(dirname "$0")/refusal.sh"
-refusal_cleanup() {
+work_cleanup() {
   chattr -i "$work"/*/immutable.csv 2>/dev/null
   [ -n "${reader:-}" ] && kill "$reader" 2>/dev/null
 }
@@ -253,4 +253,4 @@ for user in "${users[@]}"; do
   cd "$work" || exit 1
 done
 
-refusal_summary
+summary

@@ -18,26 +18,13 @@
 # kept, for a look, when something fails.
 # Exit status: 0 pass, 1 some check fails, 2 setup problem.
 set -u
-if [ "$#" -ne 4 ]; then
-  echo "usage: bash $0 PATH_TO_intomo_cli PATH_TO_synth-voice SOURCE_DIR BUILD_DIR" >&2
-  exit 2
-fi
+. "$(dirname "$0")/lib.sh"
+test_begin preview 4 4 "PATH_TO_intomo_cli PATH_TO_synth-voice SOURCE_DIR BUILD_DIR" "$@"
 cli=$1 synth=$2 src=$3 build=$4
 MAX_PAGE_BYTES=2000000
-
-if ! command -v node >/dev/null 2>&1; then
-  echo "preview: setup: node is not installed" >&2
-  exit 2
-fi
-if [ ! -f "$src/tests/node/node_modules/playwright-core/package.json" ]; then
-  echo "preview: setup: $src/tests/node/node_modules/playwright-core is missing; run 'make deps'" >&2
-  exit 2
-fi
-
-work=$(mktemp -d "$build/preview_test.XXXXXX") || exit 1
-passed=0 failed=0
-ok() { passed=$((passed + 1)); echo "PASS $*"; }
-bad() { failed=$((failed + 1)); echo "FAIL $*"; }
+need_executable "$cli"
+need_node "$src" playwright-core
+make_work "$build"
 
 # fit NAME INPUT [FIT OPTIONS...]: writes NAME.glb|vrm, NAME.csv and NAME.html.
 pairs=()
@@ -93,14 +80,6 @@ if [ "${#pairs[@]}" -gt 0 ]; then
   node "$src/tests/node/preview_test.mjs" --build-dir "$build" "${links[@]}" "${pairs[@]}"
   status=$?
 fi
-if [ "$status" -eq 2 ]; then
-  echo "preview: setup problem (see above); pages kept in $work"
-  exit 2
-fi
 echo "preview pages: $passed passed, $failed failed"
-if [ "$failed" -ne 0 ] || [ "$status" -ne 0 ]; then
-  echo "preview: pages kept in $work"
-  exit 1
-fi
-rm -rf -- "$work"
-exit 0
+[ "$failed" -eq 0 ] || exit 1
+exit "$status"

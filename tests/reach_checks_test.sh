@@ -15,52 +15,17 @@
 #
 # Exit status: 0 pass, 1 some check fails, 2 setup problem.
 set -u
+. "$(dirname "$0")/lib.sh"
+cli_test_begin reach_checks "[reach_checks_all.mjs options]" "$@"
+voice="$src/samples/three-accents.wav"
+need_node "$src" three gltf-validator
+[ -f "$voice" ] || setup_failure "no voice $voice"
+make_work "$build"
 
-if [ "$#" -lt 3 ]; then
-  echo "usage: bash $0 PATH_TO_intomo_cli SOURCE_DIR BUILD_DIR [options]" >&2
-  exit 2
-fi
-cli=$1
-source_dir=$2
-build_dir=$3
-shift 3
-node_dir="$source_dir/tests/node"
-voice="$source_dir/samples/three-accents.wav"
-
-if [ ! -x "$cli" ]; then
-  echo "reach_checks: $cli: no such executable" >&2
-  exit 2
-fi
-if ! command -v node >/dev/null 2>&1; then
-  echo "reach_checks: setup: node is not installed" >&2
-  exit 2
-fi
-for pkg in three gltf-validator; do
-  if [ ! -f "$node_dir/node_modules/$pkg/package.json" ]; then
-    echo "reach_checks: setup: $node_dir/node_modules/$pkg is missing; run 'npm ci' in tests/node" >&2
-    exit 2
-  fi
-done
-if [ ! -f "$voice" ]; then
-  echo "reach_checks: no voice $voice" >&2
-  exit 2
-fi
-
-mkdir -p "$build_dir" || exit 2
-tmp=$(mktemp -d "$build_dir/reach_checks_test.XXXXXX") || exit 2
-if ! node "$node_dir/make_character_variants.mjs" "$tmp/variants" >"$tmp/variants.log" 2>&1; then
-  cat "$tmp/variants.log"
-  echo "reach_checks: the variants are not all valid; kept in $tmp"
-  exit 1
-fi
-node "$node_dir/reach_checks_all.mjs" --intomo "$cli" --voice "$voice" \
-  --manifest "$tmp/variants/reach_variants.json" --work "$tmp/clips" \
-  --markdown "$build_dir/reach_checks.md" "$@"
+make_variants "$work/variants" || exit 1
+node "$src/tests/node/reach_checks_all.mjs" --intomo "$cli" --voice "$voice" \
+  --manifest "$work/variants/reach_variants.json" --work "$work/clips" \
+  --markdown "$build/reach_checks.md" "${options[@]}"
 status=$?
-if [ "$status" -ne 0 ]; then
-  echo "reach_checks: clips kept in $tmp (table: $build_dir/reach_checks.md)"
-  [ "$status" -eq 1 ] && exit 1
-  exit 2
-fi
-rm -rf -- "$tmp"
-exit 0
+[ "$status" -eq 0 ] || echo "reach_checks: the table: $build/reach_checks.md"
+exit "$status"

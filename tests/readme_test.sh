@@ -4,12 +4,9 @@
 # prints, and docs/cli.md holds the current `intomo --help`.
 # usage: readme_test.sh INTOMO SOURCE_DIR BUILD_DIR
 set -u
-cli=$1 src=$2 build=$3
-work=$(mktemp -d "$build/readme-test.XXXXXX")
-trap 'rm -rf "$work"' EXIT
-passed=0 failed=0
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
+. "$(dirname "$0")/lib.sh"
+cli_test_begin readme "" "$@"
+make_work "$build"
 
 # A directory that looks like a checkout to the commands: build/intomo is the
 # program under test, samples/ the samples, take.wav (the guide's recording) a
@@ -96,5 +93,4 @@ for doc in "$src/README.md" "$src"/docs/*.md; do
   done < "$work/sh"
 done
 
-echo "readme: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

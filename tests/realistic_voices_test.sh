@@ -6,23 +6,13 @@
 #
 # usage: bash realistic_voices_test.sh INTOMO SYNTH_VOICE BUILD_DIR
 set -u
-
-if [ $# -ne 3 ]; then
-  echo "usage: bash realistic_voices_test.sh INTOMO SYNTH_VOICE BUILD_DIR" >&2
-  exit 2
-fi
-cli=$1
-synth=$2
-build=$3
-here=$(cd "$(dirname "$0")" && pwd)
-bench="$here/../bench/realistic/run.sh"
-
-tmp=$(mktemp -d "$build/realistic_voices.XXXXXX") || { echo "realistic_voices: cannot mktemp" >&2; exit 1; }
-passed=0
-failed=0
+. "$(dirname "$0")/lib.sh"
+test_begin realistic_voices 3 3 "INTOMO SYNTH_VOICE BUILD_DIR" "$@"
+cli=$1 synth=$2 build=$3
+bench="$(cd "$(dirname "$0")" && pwd)/../bench/realistic/run.sh"
+make_work "$build"
 check() { # ok|fail TEXT
-  if [ "$1" = ok ]; then passed=$((passed + 1)); echo "ok   $2"
-  else failed=$((failed + 1)); echo "FAIL $2"; fi
+  if [ "$1" = ok ]; then ok "$2"; else bad "$2"; fi
 }
 
 # --- synth-voice fujisaki self-checks -------------------------------------
@@ -30,13 +20,13 @@ check() { # ok|fail TEXT
 # The same arguments give the same bytes; another seed gives other bytes.
 same=ok
 for run in a b; do
-  "$synth" fujisaki -o "$tmp/same-$run.wav" --group spoken --seed 3 --truth "$tmp/same-$run.csv" \
-    --accents "$tmp/same-$run.acc" >"$tmp/same-$run.txt" 2>&1 || same=fail
+  "$synth" fujisaki -o "$work/same-$run.wav" --group spoken --seed 3 --truth "$work/same-$run.csv" \
+    --accents "$work/same-$run.acc" >"$work/same-$run.txt" 2>&1 || same=fail
 done
-"$synth" fujisaki -o "$tmp/other.wav" --group spoken --seed 4 -q 2>/dev/null || same=fail
-cmp -s "$tmp/same-a.wav" "$tmp/same-b.wav" && cmp -s "$tmp/same-a.csv" "$tmp/same-b.csv" &&
-  cmp -s "$tmp/same-a.acc" "$tmp/same-b.acc" || same=fail
-cmp -s "$tmp/same-a.wav" "$tmp/other.wav" && same=fail
+"$synth" fujisaki -o "$work/other.wav" --group spoken --seed 4 -q 2>/dev/null || same=fail
+cmp -s "$work/same-a.wav" "$work/same-b.wav" && cmp -s "$work/same-a.csv" "$work/same-b.csv" &&
+  cmp -s "$work/same-a.acc" "$work/same-b.acc" || same=fail
+cmp -s "$work/same-a.wav" "$work/other.wav" && same=fail
 check "$same" "synth-voice fujisaki: the same seed gives the same bytes, another seed other bytes"
 
 # Per group: the voiced truth frames are where the audio has energy, and the
@@ -92,7 +82,7 @@ print("%s voiced frames with energy %.3f, quiet frames unvoiced %.3f, accents pr
 for v in sung2 hummed5 spoken1 spoken5 acted4; do
   group=${v%%[0-9]*}
   seed=${v#"$group"}
-  d="$tmp/self-$v"
+  d="$work/self-$v"
   mkdir -p "$d"
   if ! "$synth" fujisaki -o "$d/voice.wav" --group "$group" --seed "$seed" --truth "$d/truth.csv" \
       --accents "$d/accents.csv" >"$d/summary.txt" 2>"$d/err"; then
@@ -105,7 +95,7 @@ done
 
 # An explicit voice: one accent, no phrase command, so the plateau is
 # Fb * exp(Aa * gamma) exactly, and the voice is 0 before its onset.
-d="$tmp/explicit"
+d="$work/explicit"
 mkdir -p "$d"
 if "$synth" fujisaki -o "$d/voice.wav" --base-hz 110 --accent 0.4:1.0:0.4 --voice 0.2:1.3 \
     --truth "$d/truth.csv" --accents "$d/accents.csv" --jitter 0 --shimmer 0 >"$d/summary.txt" 2>"$d/err" &&
@@ -119,19 +109,19 @@ else
 fi
 
 # A bad argument: exit 1, one line on standard error.
-"$synth" fujisaki -o "$tmp/bad.wav" --group whispered >"$tmp/bad.out" 2>"$tmp/bad.err"
+"$synth" fujisaki -o "$work/bad.wav" --group whispered >"$work/bad.out" 2>"$work/bad.err"
 rc=$?
-if [ "$rc" -eq 1 ] && [ "$(wc -l <"$tmp/bad.err")" -eq 1 ] && [ ! -e "$tmp/bad.wav" ]; then
-  check ok "synth-voice fujisaki --group whispered: refused ($(cat "$tmp/bad.err"))"
+if [ "$rc" -eq 1 ] && [ "$(wc -l <"$work/bad.err")" -eq 1 ] && [ ! -e "$work/bad.wav" ]; then
+  check ok "synth-voice fujisaki --group whispered: refused ($(cat "$work/bad.err"))"
 else
-  check fail "synth-voice fujisaki --group whispered: exit $rc, $(wc -l <"$tmp/bad.err") lines on stderr"
+  check fail "synth-voice fujisaki --group whispered: exit $rc, $(wc -l <"$work/bad.err") lines on stderr"
 fi
 
 # --- the bench: all 24 voices (about 25 s on 2 shared cores) -----------------
-bash "$bench" "$cli" "$synth" "$tmp/bench" >"$tmp/bench.md" 2>"$tmp/bench.err"
+bash "$bench" "$cli" "$synth" "$work/bench" >"$work/bench.md" 2>"$work/bench.err"
 rc=$?
-cat "$tmp/bench.md"
-[ -s "$tmp/bench.err" ] && sed 's/^/bench: /' "$tmp/bench.err"
+cat "$work/bench.md"
+[ -s "$work/bench.err" ] && sed 's/^/bench: /' "$work/bench.err"
 if [ "$rc" -ge 2 ]; then
   check fail "bench/realistic/run.sh failed to run (exit $rc)"
 else
@@ -140,14 +130,8 @@ else
       "PASS "*) check ok "target: ${line#PASS }" ;;
       "FAIL "*) check fail "target: ${line#FAIL }" ;;
     esac
-  done <"$tmp/bench.md"
-  grep -q '^PASS \|^FAIL ' "$tmp/bench.md" || check fail "the bench printed no target lines"
+  done <"$work/bench.md"
+  grep -q '^PASS \|^FAIL ' "$work/bench.md" || check fail "the bench printed no target lines"
 fi
 
-echo "realistic_voices: $passed passed, $failed failed"
-if [ "$failed" -eq 0 ]; then
-  rm -rf "$tmp"
-  exit 0
-fi
-echo "realistic_voices: files kept in $tmp" >&2
-exit 1
+summary

@@ -1,15 +1,18 @@
+# shellcheck shell=bash
 # The bad-input tests' machinery, sourced by bad_input_test.sh,
 # bad_character_test.sh, hostile_character_test.sh and hostile_output_test.sh:
 # run intomo, expect a one-line refusal naming the input, nothing written.
+# It sources tests/lib.sh (ok, bad, summary, the work folder).
 #
 #   refusal_setup NAME CLI BUILD_DIR [MAKE_BAD_INPUTS]
 #       cli=CLI (made absolute), work=a fresh folder BUILD_DIR/NAME.XXXXXX
-#       (absolute, removed on exit; define refusal_cleanup to undo more first),
-#       users=(the user running the test, and nobody when that is root and
-#       setpriv can run a command as nobody), out=$work/out (the folder a
-#       refusal must leave empty), the counters; with MAKE_BAD_INPUTS
-#       (tests/make_bad_inputs.c), in=$work/in holding what it makes.
-#   ok / bad TEXT          count a passed / failed check (bad prints FAIL: TEXT).
+#       (absolute; lib.sh's make_work: removed when the test passes, kept when
+#       it fails; define work_cleanup to undo more first), users=(the user
+#       running the test, and nobody when that is root and setpriv can run a
+#       command as nobody), out=$work/out (the folder a refusal must leave
+#       empty), user= (refuses runs as the user running the test); with
+#       MAKE_BAD_INPUTS (tests/make_bad_inputs.c), in=$work/in holding what
+#       it makes.
 #   run USER ARGS...       $cli ARGS as USER (nobody through setpriv), killed
 #                          after $REFUSAL_TIMEOUT_S (60) seconds.
 #   as USER COMMAND...     a command as USER.
@@ -22,27 +25,25 @@
 #       empties $out, runs intomo ARGS as $user (the user running the test when
 #       unset), judges it with refused, and checks that $out is still empty.
 #       WHAT is prefixed with "$user: " when $user is set.
-#   refusal_summary        prints "NAME: N passed, M failed"; true when none failed.
+#   summary (lib.sh)       prints "NAME: N passed, M failed"; true when none failed.
+
+. "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 REFUSAL_TIMEOUT_S=${REFUSAL_TIMEOUT_S:-60}
 
 refusal_setup() {
-  refusal_name=$1
+  test_begin "$1" 0 + ""
   cli=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
-  work=$(cd "$(mktemp -d "$3/$refusal_name.XXXXXX")" && pwd) || {
-    echo "$refusal_name: cannot make a work folder in $3" >&2
-    exit 1
-  }
+  make_work "$3"
   chmod 755 "$work"
-  trap refusal_exit EXIT
   out=$work/out
   mkdir "$out"
   if [ $# -ge 4 ]; then
     in=$work/in
     mkdir "$in"
-    "$4" "$in" > /dev/null || { echo "$refusal_name: make_bad_inputs failed" >&2; exit 1; }
+    "$4" "$in" > /dev/null || { echo "$test_name: make_bad_inputs failed" >&2; exit 1; }
   fi
-  passed=0 failed=0 user=
+  user=
   users=("$(id -un)")
   if [ "$(id -u)" -eq 0 ]; then
     if setpriv --reuid=nobody --regid=nogroup --clear-groups true 2>/dev/null; then
@@ -52,15 +53,6 @@ refusal_setup() {
     fi
   fi
 }
-
-refusal_exit() {
-  if declare -F refusal_cleanup > /dev/null; then refusal_cleanup; fi
-  chmod -R u+rwX "$work" 2>/dev/null
-  rm -rf "$work"
-}
-
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*" >&2; }
 
 run() {
   local who=$1
@@ -118,9 +110,4 @@ refuses() {
   [ -z "$problem" ] && [ -n "$(ls -A "$out")" ] && problem="left $(ls -A "$out" | tr '\n' ' ')"
   if [ -n "$problem" ]; then bad "$what: $problem"; return 1; fi
   ok
-}
-
-refusal_summary() {
-  echo "$refusal_name: $passed passed, $failed failed"
-  [ "$failed" -eq 0 ]
 }
