@@ -35,33 +35,25 @@
 // Exit status: 0 all pass, 1 some check fails, 2 usage or setup problem.
 
 import { spawnSync } from 'node:child_process';
-import http from 'node:http';
-import { access, mkdir, mkdtemp, readFile, rm, constants } from 'node:fs/promises';
+import { mkdir } from 'node:fs/promises';
 import { readFileSync, existsSync } from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import process from 'node:process';
-import { fileURLToPath } from 'node:url';
 import * as validator from 'gltf-validator';
+import {
+  DEFAULT_CHROMIUM, SetupError, fileUrl, openBrowser, openPage, runMain, servePages,
+} from './browser.mjs';
 import { readGltfJson, mat4Invert, transformPoint } from './gltf_edit.mjs';
+import { readMotionCsv } from './motion_csv.mjs';
 
-const HERE = path.dirname(fileURLToPath(import.meta.url));
-const THREE_DIR = path.join(HERE, 'node_modules', 'three');
-const CHROMIUM_ARGS = [
-  '--headless', '--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--disable-gpu',
-];
 const WIDTH = 800;
 const HEIGHT = 600;
 const OVERALL_TIMEOUT_MS = 280000;
 const USAGE = 'usage: node character_test.mjs --intomo PATH --voice VOICE.wav --manifest variants.json '
   + '--work DIR --build-dir DIR [--chromium PATH] [--hand-tol FRACTION] [--only NAME]';
 
-class SetupError extends Error {}
-
 function parseArgs(argv) {
-  const o = { chromium: '/usr/bin/chromium', handTol: 0.002, lengthTol: 1e-4, stillTol: 1e-6, elbowTol: 0.05, only: null };
+  const o = { chromium: DEFAULT_CHROMIUM, handTol: 0.002, lengthTol: 1e-4, stillTol: 1e-6, elbowTol: 0.05, only: null };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
     const v = () => { if (argv[i + 1] === undefined) throw new SetupError(`${a} needs a value`); return argv[++i]; };
@@ -89,16 +81,12 @@ const norm = (a) => Math.hypot(a[0], a[1], a[2]);
 const dist = (a, b) => norm(sub(a, b));
 const fmt = (x) => (Math.abs(x) < 1e-3 && x !== 0 ? x.toExponential(2) : x.toFixed(4));
 
+// The CSV's rows ({t, p}, motion_csv.mjs), its header intomo's.
 function parseCsv(text, file) {
-  const lines = text.split(/\r?\n/).filter((l) => l.trim() !== '');
-  const header = lines[0].split(',');
+  const { columns, rows } = readMotionCsv(text, file);
   const want = ['time_s', 'audio_time_s', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'speed', 'target_speed'];
-  if (header.join(',') !== want.join(',')) throw new Error(`${file}: header "${lines[0]}", not ${want.join(',')}`);
-  return lines.slice(1).map((l, n) => {
-    const f = l.split(',').map(Number);
-    if (f.length !== want.length || f.some((x) => !Number.isFinite(x))) throw new Error(`${file}:${n + 2}: malformed row`);
-    return { t: f[0], p: [f[2], f[3], f[4]] };
-  });
+  if (columns.join(',') !== want.join(',')) throw new Error(`${file}: header "${columns.join(',')}", not ${want.join(',')}`);
+  return rows;
 }
 
 async function issueCodes(file) {
@@ -122,40 +110,6 @@ class Tally {
     console.log(`${ok ? 'PASS' : 'FAIL'} ${name}: ${what}${detail ? (ok ? ` (${detail})` : `: ${detail}`) : ''}`);
     return ok;
   }
-}
-
-// ---------------------------------------------------------------- server
-
-const TYPES = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8' };
-
-// Serves /character.html, /three/** and /file/I/NAME (a file in the folder of
-// served file I, by plain name).
-function startServer(files) {
-  const server = http.createServer(async (req, res) => {
-    try {
-      const p = decodeURIComponent(new URL(req.url, 'http://127.0.0.1').pathname);
-      let file = null;
-      if (p === '/character.html') file = path.join(HERE, 'character.html');
-      else if (p.startsWith('/three/')) {
-        const f = path.resolve(THREE_DIR, '.' + p.slice('/three'.length));
-        if (f.startsWith(THREE_DIR + path.sep)) file = f;
-      } else {
-        const m = /^\/file\/(\d+)\/([^/\\]+)$/.exec(p);
-        if (m && Number(m[1]) < files.length && m[2] !== '..') file = path.join(path.dirname(files[Number(m[1])]), m[2]);
-      }
-      if (!file) throw Object.assign(new Error('no'), { code: 'ENOENT' });
-      const body = await readFile(file);
-      res.writeHead(200, { 'Content-Type': TYPES[path.extname(file)] || 'application/octet-stream', 'Cache-Control': 'no-store' });
-      res.end(body);
-    } catch (err) {
-      res.writeHead(err.code === 'ENOENT' ? 404 : 500);
-      res.end();
-    }
-  });
-  return new Promise((resolve, reject) => {
-    server.once('error', reject);
-    server.listen(0, '127.0.0.1', () => resolve({ server, origin: `http://127.0.0.1:${server.address().port}` }));
-  });
 }
 
 // ---------------------------------------------------------------- the cases
@@ -251,16 +205,14 @@ function subtree(json, root) {
   return out;
 }
 
-async function viewerChecks(page, origin, index, c, t, opt) {
+async function viewerChecks(page, origin, files, index, c, t, opt) {
   const name = c.name;
   const ch = c.ch;
   const L = ch.upper_arm_m + ch.forearm_m;
   const an = ch.arm_nodes;
-  await page.goto(`${origin}/character.html?w=${WIDTH}&h=${HEIGHT}`);
-  await page.waitForFunction(() => window.intomoReady === true);
-  const url = (i, f) => `/file/${i}/${encodeURIComponent(path.basename(f))}`;
-  const charInfo = await page.evaluate((u) => window.intomo.load(u), url(2 * index, c.character));
-  const clipInfo = await page.evaluate((u) => window.intomo.load(u), url(2 * index + 1, c.clip));
+  await openPage(page, origin, 'character', WIDTH, HEIGHT);
+  const charInfo = await page.evaluate((u) => window.intomo.load(u), fileUrl(files, 2 * index));
+  const clipInfo = await page.evaluate((u) => window.intomo.load(u), fileUrl(files, 2 * index + 1));
   const rest = await page.evaluate((h) => window.intomo.positions(h), charInfo.handle);
   const clipRest = await page.evaluate((h) => window.intomo.positions(h), clipInfo.handle);
 
@@ -371,15 +323,6 @@ async function main() {
     if (err instanceof SetupError) { console.error(`character: ${err.message}\n${USAGE}`); return 2; }
     throw err;
   }
-  try { await access(opt.chromium, constants.X_OK); } catch {
-    console.error(`character: setup: Chromium not found at ${opt.chromium} (apt-get install chromium, or scripts/install-deps)`);
-    return 2;
-  }
-  let chromium;
-  try { ({ chromium } = await import('playwright-core')); } catch (err) {
-    console.error(`character: setup: cannot load playwright-core (npm ci in tests/node): ${err.message.split('\n')[0]}`);
-    return 2;
-  }
   const manifest = JSON.parse(readFileSync(opt.manifest, 'utf8'));
   await mkdir(path.join(opt.work, 'gltf'), { recursive: true });
   let cases = casesOf(manifest, path.dirname(opt.manifest), opt.work);
@@ -399,22 +342,14 @@ async function main() {
   }
 
   const files = ready.flatMap((c) => [c.character, c.clip]);
-  const srv = await startServer(files);
-  const profile = await mkdtemp(path.join(os.tmpdir(), 'intomo-character-chromium-'));
-  let context;
+  const srv = await servePages(files);
+  let browser = null;
   try {
-    try {
-      context = await chromium.launchPersistentContext(profile, {
-        executablePath: opt.chromium, headless: true, args: CHROMIUM_ARGS,
-        viewport: { width: WIDTH, height: HEIGHT }, deviceScaleFactor: 1, timeout: 30000,
-      });
-    } catch (err) {
-      console.error(`character: setup: cannot launch Chromium: ${err.message.split('\n')[0]}`);
-      return 2;
-    }
-    await context.route('**/*', (route) => (route.request().url().startsWith(`${srv.origin}/`) ? route.continue() : route.abort('blockedbyclient')));
-    const page = context.pages()[0] || await context.newPage();
-    page.setDefaultTimeout(30000);
+    browser = await openBrowser({
+      chromium: opt.chromium, viewport: { width: WIDTH, height: HEIGHT },
+      allow: (u) => u.startsWith(`${srv.origin}/`),
+    });
+    const { page } = browser;
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
     for (let i = 0; i < ready.length; i++) {
@@ -422,7 +357,7 @@ async function main() {
       t.begin();
       try {
         await fileChecks(c, t, baseCodes);
-        await viewerChecks(page, srv.origin, i, c, t, opt);
+        await viewerChecks(page, srv.origin, files, i, c, t, opt);
       } catch (err) {
         t.check(false, c.name, 'checks ran', `${err.message.split('\n')[0]}${errors.length ? `; page: ${errors.join('; ')}` : ''}`);
       }
@@ -430,19 +365,12 @@ async function main() {
       t.end(c.name);
     }
   } finally {
-    if (context) await context.close().catch(() => {});
-    srv.server.close();
-    await rm(profile, { recursive: true, force: true }).catch(() => {});
+    if (browser) await browser.close();
+    srv.close();
   }
   console.log(`character: ${t.passed + t.failed} checks, ${t.failed} failed`);
   console.log(`character: ${t.casesPassed} passed, ${t.casesFailed} failed`);
   return t.casesFailed ? 1 : 0;
 }
 
-const watchdog = setTimeout(() => { console.error(`character: gave up after ${OVERALL_TIMEOUT_MS / 1000} s`); process.exit(2); }, OVERALL_TIMEOUT_MS);
-watchdog.unref();
-
-main().then((code) => { process.exitCode = code; }, (err) => {
-  console.error(`character: ${err.stack || err}`);
-  process.exitCode = 2;
-});
+runMain('character', main, OVERALL_TIMEOUT_MS);

@@ -12,6 +12,8 @@ import { readFile } from 'node:fs/promises';
 import process from 'node:process';
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+import { readMotionCsv } from './motion_csv.mjs';
+import { playOnce, poseAt } from './play.js';
 
 const TOLERANCE = 1e-3;
 
@@ -34,21 +36,14 @@ async function main() {
     console.error(`${clipPath}: no node ${handName}`);
     return 2;
   }
-  const rows = (await readFile(csvPath, 'utf8')).trim().split('\n').slice(1)
-    .map((line) => line.split(',').map(Number));
-  const mixer = new THREE.AnimationMixer(gltf.scene);
-  const action = mixer.clipAction(clip);
-  action.setLoop(THREE.LoopOnce);
-  action.clampWhenFinished = true;
-  action.play();
+  const { rows } = readMotionCsv(await readFile(csvPath, 'utf8'), csvPath);
+  const player = playOnce(gltf.scene, clip);
   let worst = 0;
   const at = new THREE.Vector3();
   for (const row of rows) {
-    action.time = row[0];
-    mixer.update(0);
-    gltf.scene.updateMatrixWorld(true);
+    poseAt(player, gltf.scene, row.t);
     hand.getWorldPosition(at);
-    const d = Math.hypot(at.x - row[2], at.y - row[3], at.z - row[4]);
+    const d = Math.hypot(at.x - row.x, at.y - row.y, at.z - row.z);
     worst = Number.isFinite(d) ? Math.max(worst, d) : Infinity;
   }
   console.log(`${clipPath}: ${rows.length} keys, the hand at most ${worst.toPrecision(3)} from the CSV`);

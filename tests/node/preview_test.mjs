@@ -39,18 +39,13 @@
 // Screenshots: DIR/preview/NAME-WxH.png at 800x600, 1280x800 and 1600x900.
 // It prints one PASS or FAIL line per check and "preview: N passed, N failed".
 // Exit status: 0 all pass, 1 some check fails, 2 usage or setup problem.
-import { mkdir, mkdtemp, readFile, rm } from 'node:fs/promises';
-import { tmpdir } from 'node:os';
+import { mkdir, readFile } from 'node:fs/promises';
 import path from 'node:path';
-import { fileURLToPath, pathToFileURL } from 'node:url';
-import { createRequire } from 'node:module';
+import { pathToFileURL } from 'node:url';
+import { DEFAULT_CHROMIUM, openBrowser, runMain } from './browser.mjs';
+import { readMotionCsv } from './motion_csv.mjs';
 
-const HERE = path.dirname(fileURLToPath(import.meta.url));
-const CHROMIUM_ARGS = [
-  '--headless', '--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--autoplay-policy=no-user-gesture-required',
-];
+const OVERALL_TIMEOUT_MS = 230000;
 const USAGE = 'usage: node preview_test.mjs [--build-dir DIR] [--chromium PATH] [--tol-mm MM] '
   + '[--tol-audio-ms MS] [--keys N] [--min-variance V] [--min-fill F] [--links PAGE.html] '
   + 'PAGE.html:TRAJ.csv[:INPUT.wav] [...]';
@@ -58,7 +53,7 @@ const SIZES = [[800, 600], [1600, 900]];
 const SHOT_SIZES = [[800, 600], [1280, 800], [1600, 900]];
 
 function parseArgs(argv) {
-  const opt = { buildDir: '.', chromium: '/usr/bin/chromium', tolMm: 1, tolAudioMs: 20, keys: 12,
+  const opt = { buildDir: '.', chromium: DEFAULT_CHROMIUM, tolMm: 1, tolAudioMs: 20, keys: 12,
     minVariance: 20, tolLagMs: 1, minFill: 0.75, pairs: [], links: [] };
   for (let i = 0; i < argv.length; i++) {
     const a = argv[i];
@@ -82,15 +77,6 @@ function parseArgs(argv) {
   }
   if (!opt.pairs.length && !opt.links.length) throw new Error('no PAGE.html:TRAJ.csv given');
   return opt;
-}
-
-function parseCsv(text) {
-  const lines = text.trim().split('\n');
-  const names = lines[0].split(',');
-  return lines.slice(1).map((line) => {
-    const cells = line.split(',').map(Number);
-    return Object.fromEntries(names.map((n, k) => [n, cells[k]]));
-  });
 }
 
 // The samples of a 16-bit PCM mono WAV, and its rate.
@@ -282,7 +268,7 @@ async function checkKeys(page, name, rows, tally) {
 
 async function checkPage(context, pair, opt, tally) {
   const name = path.basename(pair.html, '.html');
-  const rows = parseCsv(await readFile(pair.csv, 'utf8'));
+  const { rows } = readMotionCsv(await readFile(pair.csv, 'utf8'), pair.csv);
   const pageUrl = pathToFileURL(path.resolve(pair.html)).href;
   const page = await context.newPage();
   const consoleErrors = [], stray = [];
@@ -485,48 +471,24 @@ async function main() {
     console.error(`preview: ${err.message}\n${USAGE}`);
     return 2;
   }
-  const require = createRequire(path.join(HERE, 'package.json'));
-  let chromium;
-  try {
-    ({ chromium } = require('playwright-core'));
-  } catch (err) {
-    console.error(`preview: setup: cannot load playwright-core from ${HERE}/node_modules; run 'make deps'`);
-    return 2;
-  }
-  const profile = await mkdtemp(path.join(tmpdir(), 'intomo-preview-'));
-  let context;
-  try {
-    context = await chromium.launchPersistentContext(profile, {
-      executablePath: opt.chromium, headless: true, args: CHROMIUM_ARGS,
-    });
-  } catch (err) {
-    console.error(`preview: setup: cannot launch Chromium (${opt.chromium}): ${err.message.split('\n')[0]}`);
-    await rm(profile, { recursive: true, force: true });
-    return 2;
-  }
   const tally = new Tally();
   const blocked = [];
   // Nothing goes out: any network request is refused (and fails its page
   // through the request check above).
-  await context.route('**/*', (route) => {
-    const u = route.request().url();
-    if (u.startsWith('file:') || u.startsWith('data:') || u.startsWith('blob:')) return route.continue();
-    blocked.push(u);
-    return route.abort('blockedbyclient');
+  const browser = await openBrowser({
+    chromium: opt.chromium,
+    allow: (u) => u.startsWith('file:') || u.startsWith('data:') || u.startsWith('blob:'),
+    onBlocked: (u) => blocked.push(u),
   });
   try {
-    for (const pair of opt.pairs) await checkPage(context, pair, opt, tally);
-    for (const file of opt.links) await checkLinks(context, file, tally);
+    for (const pair of opt.pairs) await checkPage(browser.context, pair, opt, tally);
+    for (const file of opt.links) await checkLinks(browser.context, file, tally);
   } finally {
-    await context.close();
-    await rm(profile, { recursive: true, force: true });
+    await browser.close();
   }
   if (blocked.length) console.log(`NOTE blocked: ${blocked.join(', ')}`);
   console.log(`preview: ${tally.passed} passed, ${tally.failed} failed`);
   return tally.failed ? 1 : 0;
 }
 
-main().then((code) => process.exit(code), (err) => {
-  console.error(`preview: ${err.stack || err}`);
-  process.exit(1);
-});
+runMain('preview', main, OVERALL_TIMEOUT_MS);

@@ -15,7 +15,8 @@ import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import { readFileSync } from 'node:fs';
 import path from 'node:path';
-import { parseGlb, packGlb } from './gltf_edit.mjs';
+import { parseGlb, packGlb, quatMul } from './gltf_edit.mjs';
+import { playOnce, poseAt } from './play.js';
 
 // ---------------------------------------------------------------- vectors
 
@@ -49,14 +50,6 @@ export function quatRotate(q, v) {
   return add(add(v, scale(t, w)), cross([x, y, z], t));
 }
 export const quatConj = (q) => [-q[0], -q[1], -q[2], q[3]];
-export function quatMul(a, b) {
-  return [
-    a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
-    a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
-    a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
-    a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
-  ];
-}
 
 // ---------------------------------------------------------------- loading
 
@@ -204,11 +197,7 @@ export class Body {
       const list = all.length > 8 ? `${all.slice(0, 8).join(', ')}, ... (${all.length} in all)` : (all.join(', ') || 'none');
       throw new Error(`${this.file}: no animation named "${name}" (three.js finds: ${list})`);
     }
-    this.mixer = new THREE.AnimationMixer(this.gltf.scene);
-    this.action = this.mixer.clipAction(clip);
-    this.action.setLoop(THREE.LoopOnce, 1);
-    this.action.clampWhenFinished = true;
-    this.action.play();
+    ({ mixer: this.mixer, action: this.action } = playOnce(this.gltf.scene, clip));
     this.clip = clip;
     const times = new Set();
     for (const t of clip.tracks) for (const x of t.times) times.add(x);
@@ -221,9 +210,7 @@ export class Body {
   }
 
   pose(t) {
-    this.action.time = t;
-    this.mixer.update(0);
-    this.scene.updateMatrixWorld(true);
+    poseAt(this, this.scene, t);
   }
 
   restPose() {

@@ -47,9 +47,11 @@ import { existsSync, readFileSync } from 'node:fs';
 import path from 'node:path';
 import process from 'node:process';
 import {
-  DEG, add, angleDeg, cross, dist, dot, loadBody, mean, norm, posedSurface, quatAngleDeg, quatConj, quatMul,
+  DEG, add, angleDeg, cross, dist, dot, loadBody, mean, norm, posedSurface, quatAngleDeg, quatConj,
   quatRotate, scale, signedDistance, skinningSelfCheck, sub, subtreeOf, surfaceModel, findRoles, unit, posedVertices,
 } from './reach_body.mjs';
+import { quatMul } from './gltf_edit.mjs';
+import { readMotionCsv } from './motion_csv.mjs';
 
 export const LIMITS = {
   clearanceFraction: 0.015, clearanceAfter: 0.05, elbowMinDeg: 110, aimDeg: 50, aimAboveDeg: 35,
@@ -102,19 +104,6 @@ function parseArgs(argv) {
   return o;
 }
 
-function parseCsv(file) {
-  const lines = readFileSync(file, 'utf8').split(/\r?\n/).filter((l) => l.trim() !== '');
-  if (!lines.length) throw new Error(`${file}: empty`);
-  const header = lines[0].split(',');
-  const col = (n) => header.indexOf(n);
-  for (const n of ['time_s', 'x', 'y', 'z']) if (col(n) < 0) throw new Error(`${file}: no column ${n} in "${lines[0]}"`);
-  return lines.slice(1).map((l, k) => {
-    const f = l.split(',').map(Number);
-    const r = { t: f[col('time_s')], p: [f[col('x')], f[col('y')], f[col('z')]] };
-    if (![r.t, ...r.p].every(Number.isFinite)) throw new Error(`${file}:${k + 2}: malformed row`);
-    return r;
-  });
-}
 
 async function validatorCodes(file) {
   const validator = await import('gltf-validator');
@@ -282,7 +271,7 @@ export async function runChecks(opt) {
   out.hand.tip = hand.tip ? hand.tip.name : null;
 
   // The cup: the report's (cup_m or target), else the CSV's last point.
-  const csv = opt.csv ? parseCsv(opt.csv) : null;
+  const csv = opt.csv ? readMotionCsv(readFileSync(opt.csv, 'utf8'), opt.csv).rows : null;
   let cup = null, cupFrom = null;
   const fromReport = [['character.cup_m', character && character.cup_m], ['cup_m', report && report.cup_m],
     ['scene.cup_m', report && report.scene && report.scene.cup_m], ['options.target_m', report && report.options && report.options.target_m]];

@@ -30,37 +30,29 @@
 // Exit status: 0 all checks pass, 1 some check fails, 2 usage or setup
 // problem (chromium, playwright-core or three missing, a file unreadable).
 //
-// The page (viewer.html) and three.js (node_modules/three) are served by a
-// small HTTP server on 127.0.0.1 at an ephemeral port; the browser is kept
-// off every other address.
+// The page (page.html?page=viewer: page_viewer.js) and three.js are served
+// from 127.0.0.1 and the browser is kept off every other address
+// (browser.mjs).
 
-import http from 'node:http';
-import { access, mkdir, mkdtemp, readFile, rm, constants } from 'node:fs/promises';
-import os from 'node:os';
+import { access, mkdir, readFile, constants } from 'node:fs/promises';
 import path from 'node:path';
 import process from 'node:process';
-import { fileURLToPath } from 'node:url';
+import {
+  DEFAULT_CHROMIUM, SetupError, fileUrl, openBrowser, openPage, runMain, servePages,
+} from './browser.mjs';
+import { readMotionCsv } from './motion_csv.mjs';
 
-const HERE = path.dirname(fileURLToPath(import.meta.url));
-const THREE_DIR = path.join(HERE, 'node_modules', 'three');
 const USAGE = 'usage: node viewer_test.mjs --build-dir DIR [--require-rig] [--chromium PATH]\n'
   + '  [--tol-mm MM] [--duration-tol S] [--interior N] [--elbow-min-deg D] [--elbow-max-deg D]\n'
   + '  [--min-ink FRACTION] CLIP.glb:TRAJ.csv ...';
-const CHROMIUM_ARGS = [
-  '--headless', '--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--no-first-run', '--disable-gpu',
-];
 const RIG = ['RightArm', 'RightForeArm', 'RightHand'];
 const WIDTH = 640;
 const HEIGHT = 480;
 const OVERALL_TIMEOUT_MS = 120000;
 
-class SetupError extends Error {}
-
 function parseArgs(argv) {
   const opt = {
-    buildDir: null, requireRig: false, chromium: '/usr/bin/chromium',
+    buildDir: null, requireRig: false, chromium: DEFAULT_CHROMIUM,
     tolMm: 1, durationTol: 1e-4, interior: 10, elbowMinDeg: 30, elbowMaxDeg: 180,
     minInk: 0.005, clips: [],
   };
@@ -105,29 +97,10 @@ function parseArgs(argv) {
 
 // ---------------------------------------------------------------- the CSV
 
-// Rows of TRAJ.csv as {t, p: [x, y, z]}; throws Error with the reason.
+// Rows of TRAJ.csv ({t, p: [x, y, z]}, motion_csv.mjs), from time 0; throws
+// Error with the reason.
 function parseTrajectory(text, file) {
-  const lines = text.split(/\r?\n/).filter((l) => l.trim() !== '');
-  if (lines.length < 2) throw new Error(`${file}: fewer than 2 lines`);
-  const header = lines[0].split(',').map((s) => s.trim());
-  const col = (name) => {
-    const i = header.indexOf(name);
-    if (i < 0) throw new Error(`${file}: no column ${name} in header "${lines[0]}"`);
-    return i;
-  };
-  const it = col('time_s'), ix = col('x'), iy = col('y'), iz = col('z');
-  const rows = [];
-  for (let n = 1; n < lines.length; n++) {
-    const f = lines[n].split(',');
-    const v = [f[it], f[ix], f[iy], f[iz]].map(Number);
-    if (f.length !== header.length || v.some((x) => !Number.isFinite(x))) {
-      throw new Error(`${file}:${n + 1}: malformed row "${lines[n]}"`);
-    }
-    if (rows.length && !(v[0] > rows[rows.length - 1].t)) {
-      throw new Error(`${file}:${n + 1}: time_s ${v[0]} not after the previous row's`);
-    }
-    rows.push({ t: v[0], p: [v[1], v[2], v[3]] });
-  }
+  const { rows } = readMotionCsv(text, file);
   if (rows[0].t !== 0) throw new Error(`${file}: first time_s is ${rows[0].t}, not 0`);
   return rows;
 }
@@ -162,57 +135,6 @@ function elbowAngleDeg(s, e, w) {
   return (Math.acos(c) * 180) / Math.PI;
 }
 
-// ---------------------------------------------------------------- the server
-
-const TYPES = {
-  '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8',
-  '.mjs': 'text/javascript; charset=utf-8', '.json': 'application/json',
-  '.glb': 'model/gltf-binary', '.gltf': 'model/gltf+json', '.bin': 'application/octet-stream',
-  '.png': 'image/png', '.jpg': 'image/jpeg', '.jpeg': 'image/jpeg',
-};
-
-// Serves /viewer.html, /three/** (node_modules/three) and /clip/I/FILE (a
-// file in the directory of clip I, by plain name only).
-function startServer(clips) {
-  const log = [];
-  const server = http.createServer(async (req, res) => {
-    let file = null;
-    try {
-      const url = new URL(req.url, 'http://127.0.0.1');
-      const p = decodeURIComponent(url.pathname);
-      if (p === '/viewer.html') {
-        file = path.join(HERE, 'viewer.html');
-      } else if (p.startsWith('/three/')) {
-        const f = path.resolve(THREE_DIR, '.' + p.slice('/three'.length));
-        if (f.startsWith(THREE_DIR + path.sep)) file = f;
-      } else {
-        const m = /^\/clip\/(\d+)\/([^/\\]+)$/.exec(p);
-        if (m && Number(m[1]) < clips.length && m[2] !== '.' && m[2] !== '..') {
-          file = path.join(path.dirname(clips[Number(m[1])].clip), m[2]);
-        }
-      }
-      if (!file) throw Object.assign(new Error('not served'), { code: 'ENOENT' });
-      const body = await readFile(file);
-      res.writeHead(200, {
-        'Content-Type': TYPES[path.extname(file).toLowerCase()] || 'application/octet-stream',
-        'Cache-Control': 'no-store',
-      });
-      res.end(body);
-    } catch (err) {
-      log.push(`${req.method} ${req.url}: ${err.code === 'ENOENT' ? 404 : 500}`);
-      res.writeHead(err.code === 'ENOENT' ? 404 : 500, { 'Content-Type': 'text/plain' });
-      res.end('not found\n');
-    }
-  });
-  return new Promise((resolve, reject) => {
-    server.once('error', reject);
-    server.listen(0, '127.0.0.1', () => {
-      const { port } = server.address();
-      resolve({ server, origin: `http://127.0.0.1:${port}`, log });
-    });
-  });
-}
-
 // ---------------------------------------------------------------- checks
 
 class Tally {
@@ -228,7 +150,7 @@ function clipName(c) {
   return c.ext === '.gltf' ? `${base}-gltf` : base;
 }
 
-async function checkClip(page, origin, index, c, opt, tally, stats) {
+async function checkClip(page, origin, url, c, opt, tally, stats) {
   const name = path.basename(c.clip);
   const tol = opt.tolMm / 1000;
   let rows;
@@ -246,12 +168,10 @@ async function checkClip(page, origin, index, c, opt, tally, stats) {
   page.on('pageerror', onError);
   page.on('console', onConsole);
   try {
-    await page.goto(`${origin}/viewer.html?w=${WIDTH}&h=${HEIGHT}`);
-    await page.waitForFunction(() => window.intomoReady === true);
+    await openPage(page, origin, 'viewer', WIDTH, HEIGHT);
     let info;
     try {
-      info = await page.evaluate((url) => window.intomo.load(url),
-        `/clip/${index}/${encodeURIComponent(path.basename(c.clip))}`);
+      info = await page.evaluate((u) => window.intomo.load(u), url);
     } catch (err) {
       tally.fail(name, 'GLTFLoader loads the clip',
         `${err.message.split('\n')[0]}${pageErrors.length ? `; page: ${pageErrors.join('; ')}` : ''}`);
@@ -391,103 +311,42 @@ async function main() {
     throw err;
   }
 
-  // Setup: everything the test needs, named when it is missing.
-  try {
-    await access(opt.chromium, constants.X_OK);
-  } catch {
-    console.error(`viewer: setup: Chromium not found at ${opt.chromium} `
-      + '(Debian package "chromium": apt-get install chromium, or scripts/install-deps)');
-    return 2;
-  }
-  try {
-    await access(path.join(THREE_DIR, 'build', 'three.module.js'));
-    await access(path.join(THREE_DIR, 'examples', 'jsm', 'loaders', 'GLTFLoader.js'));
-  } catch {
-    console.error(`viewer: setup: three.js is missing from ${THREE_DIR} (npm package "three"; `
-      + 'run "npm ci" in tests/node, or scripts/install-deps)');
-    return 2;
-  }
-  let chromium;
-  try {
-    ({ chromium } = await import('playwright-core'));
-  } catch (err) {
-    console.error(`viewer: setup: cannot load npm package "playwright-core" from ${HERE}/node_modules `
-      + `(run "npm ci" in tests/node, or scripts/install-deps): ${err.message.split('\n')[0]}`);
-    return 2;
-  }
   for (const c of opt.clips) {
     for (const f of [c.clip, c.csv]) {
-      try { await access(f, constants.R_OK); } catch {
-        console.error(`viewer: setup: ${f}: no such readable file`);
-        return 2;
-      }
+      try { await access(f, constants.R_OK); } catch { throw new SetupError(`${f}: no such readable file`); }
     }
   }
-
-  let srv;
-  try {
-    srv = await startServer(opt.clips);
-  } catch (err) {
-    console.error(`viewer: setup: cannot start the HTTP server on 127.0.0.1: ${err.message}`);
-    return 2;
-  }
-  const profile = await mkdtemp(path.join(os.tmpdir(), 'intomo-viewer-chromium-'));
-  let context;
+  // Each clip's folder (a .gltf's .bin beside it).
+  const files = opt.clips.map((c) => c.clip);
+  const srv = await servePages(files);
   const tally = new Tally();
   const stats = { maxHandErr: 0, minInk: Infinity };
   const started = Date.now();
+  let browser = null;
   try {
-    try {
-      context = await chromium.launchPersistentContext(profile, {
-        executablePath: opt.chromium,
-        headless: true,
-        // The fresh profile goes in as --user-data-dir through launchPersistentContext
-        // (playwright refuses that flag in args).
-        args: CHROMIUM_ARGS,
-        viewport: { width: WIDTH, height: HEIGHT },
-        deviceScaleFactor: 1,
-        timeout: 30000,
-      });
-    } catch (err) {
-      console.error(`viewer: setup: cannot launch Chromium (${opt.chromium}): ${err.message.split('\n')[0]}`);
-      return 2;
-    }
     // Nothing leaves 127.0.0.1: any request for another origin is refused.
-    await context.route('**/*', (route) => {
-      const u = route.request().url();
-      if (u.startsWith(`${srv.origin}/`)) return route.continue();
-      console.log(`NOTE blocked request to ${u}`);
-      return route.abort('blockedbyclient');
+    browser = await openBrowser({
+      chromium: opt.chromium, viewport: { width: WIDTH, height: HEIGHT },
+      allow: (u) => u.startsWith(`${srv.origin}/`), onBlocked: (u) => console.log(`NOTE blocked request to ${u}`),
     });
-    const page = context.pages()[0] || await context.newPage();
-    page.setDefaultTimeout(20000);
-    const gl = await (async () => {
-      await page.goto(`${srv.origin}/viewer.html?w=${WIDTH}&h=${HEIGHT}`);
-      await page.waitForFunction(() => window.intomoReady === true);
-      return page.evaluate(() => window.intomo.webgl());
-    })().catch((err) => {
-      throw new SetupError(`the viewer page does not start (WebGL through SwiftShader?): `
-        + `${err.message.split('\n')[0]}`);
-    });
-    console.log(`viewer: ${context.browser()?.version() ?? 'chromium'}, ${gl.version}, ${gl.renderer}`);
+    const { page } = browser;
+    const gl = await openPage(page, srv.origin, 'viewer', WIDTH, HEIGHT)
+      .then(() => page.evaluate(() => window.intomo.webgl()), (err) => {
+        throw new SetupError(`the viewer page does not start (WebGL through SwiftShader?): `
+          + `${err.message.split('\n')[0]}`);
+      });
+    console.log(`viewer: ${browser.context.browser()?.version() ?? 'chromium'}, ${gl.version}, ${gl.renderer}`);
 
     for (let i = 0; i < opt.clips.length; i++) {
       try {
-        await checkClip(page, srv.origin, i, opt.clips[i], opt, tally, stats);
+        await checkClip(page, srv.origin, fileUrl(files, i), opt.clips[i], opt, tally, stats);
       } catch (err) {
         tally.fail(path.basename(opt.clips[i].clip), 'viewer run', err.message.split('\n')[0]);
       }
     }
-  } catch (err) {
-    if (err instanceof SetupError) {
-      console.error(`viewer: setup: ${err.message}`);
-      return 2;
-    }
-    throw err;
   } finally {
-    if (context) await context.close().catch(() => {});
-    srv.server.close();
-    await rm(profile, { recursive: true, force: true }).catch(() => {});
+    if (browser) await browser.close();
+    srv.close();
   }
   if (srv.log.length && tally.failed) console.log(`NOTE server: ${srv.log.join('; ')}`);
   console.log(`viewer: max Hand error ${mm(stats.maxHandErr)}`
@@ -497,13 +356,4 @@ async function main() {
   return tally.failed ? 1 : 0;
 }
 
-const watchdog = setTimeout(() => {
-  console.error(`viewer: gave up after ${OVERALL_TIMEOUT_MS / 1000} s`);
-  process.exit(2);
-}, OVERALL_TIMEOUT_MS);
-watchdog.unref();
-
-main().then((code) => { process.exitCode = code; }, (err) => {
-  console.error(`viewer: ${err.stack || err}`);
-  process.exitCode = 2;
-});
+runMain('viewer', main, OVERALL_TIMEOUT_MS);
