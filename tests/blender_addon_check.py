@@ -38,11 +38,9 @@ import subprocess
 import sys
 import wave
 
-import numpy
-
-# numpy 1.24 removed the alias; look in the module dict (getattr would warn).
-if numpy.__dict__.get("bool") is not bool:
-    numpy.bool = bool  # Blender 3.4.1's io_scene_gltf2 (gltf2_blender_mesh.py) uses np.bool
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+# The numpy workaround, then bpy (tests/blender_gltf.py).
+from blender_gltf import UNITS_PER_METRE, gltf_json, go_to_time, import_at_rate, make_active  # noqa: E402
 
 import bpy  # noqa: E402
 from mathutils import Matrix, Vector  # noqa: E402
@@ -54,7 +52,6 @@ if len(argv) != 4:
 ZIP, INTOMO, SOURCE, WORK = (os.path.abspath(a) for a in argv)
 VOICE = os.path.join(SOURCE, "samples", "three-accents.wav")
 CHARACTERS = os.path.join(SOURCE, "tests", "data", "characters")
-UNITS_PER_METRE = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 MIN_FRAMES = 20
 
 checks = {"n": 0, "failed": 0}
@@ -285,20 +282,13 @@ def follow(label, arm, rows, report, target):
     scene = bpy.context.scene
     hand = report["character"]["arm"]["hand"]
     tol = tolerance_of(report, arm)
-    fps = scene.render.fps
     pb = arm.pose.bones.get(hand)
     if not check(pb is not None, "%s: the hand bone %r is a bone of %r" % (label, hand, arm.name)):
         return
     worst, frames, moved = 0.0, 0, 0.0
     start = None
     for r in rows:
-        f = float(r["time_s"]) * fps
-        whole = math.floor(f + 1e-6)
-        sub = f - whole
-        if sub < 1e-6:
-            scene.frame_set(whole)
-        else:
-            scene.frame_set(whole, subframe=sub)
+        go_to_time(scene, float(r["time_s"]))
         p = arm.matrix_world @ pb.head
         if start is None:
             start = p.copy()
@@ -424,14 +414,9 @@ def fit_and_follow(label, arm, target_name="", side="RIGHT", extra_objects=1, bo
 
 
 def animated_node_names(path, animation):
-    """The names of the nodes that animation `animation` of the GLB at path
-    moves (any channel)."""
-    with open(path, "rb") as f:
-        data = f.read()
-    length, kind = int.from_bytes(data[12:16], "little"), data[16:20]
-    if data[:4] != b"glTF" or kind != b"JSON":
-        raise RuntimeError("%s is not a GLB" % path)
-    doc = json.loads(data[20:20 + length].decode("utf-8"))
+    """The names of the nodes that animation `animation` of the glTF file at
+    path moves (any channel)."""
+    doc = gltf_json(path)
     nodes = doc.get("nodes") or []
     names = set()
     for a in doc.get("animations") or []:
@@ -469,22 +454,11 @@ def import_clip_playing(path, fps, animation):
     first, the clip's animation made active, the nodes at their rest)."""
     fresh()
     scene = bpy.context.scene
-    scene.render.fps, scene.render.fps_base = fps, 1.0
-    scene.frame_start = 0
-    scene.frame_set(0)
-    bpy.ops.import_scene.gltf(filepath=path)
+    import_at_rate(path, fps)
     rest_objects = {o.name: o.matrix_basis.copy() for o in scene.objects}
     rest_bones = {(o.name, b.name): b.matrix_basis.copy()
                   for o in scene.objects if o.type == "ARMATURE" for b in o.pose.bones}
-    for o in scene.objects:
-        ad = o.animation_data
-        if not ad:
-            continue
-        wanted = None
-        for track in ad.nla_tracks:
-            if track.name == animation and track.strips:
-                wanted = track.strips[0].action
-        ad.action = wanted
+    make_active(scene, animation)
     for o in scene.objects:
         o.matrix_basis = rest_objects[o.name]
         if o.type == "ARMATURE":

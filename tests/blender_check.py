@@ -40,37 +40,23 @@ import csv
 import json
 import math
 import os
-import struct
 import sys
 
 import numpy
 
-# numpy 1.24 removed the alias; look in the module dict (getattr would warn).
-NUMPY_BOOL_NEEDED = numpy.__dict__.get("bool") is not bool
-if NUMPY_BOOL_NEEDED:
-    numpy.bool = bool  # Blender 3.4.1's io_scene_gltf2 (gltf2_blender_mesh.py) uses np.bool
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+# The numpy workaround, then bpy (tests/blender_gltf.py).
+from blender_gltf import (  # noqa: E402
+    NUMPY_BOOL_NEEDED, UNITS_PER_METRE, gltf_json, go_to_time, import_at_rate, make_active)
 
 import bpy  # noqa: E402
 
 TOLERANCE_M = 1e-3
-UNITS_PER_METRE = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 
 
 def fail(msg):
     print("blender_check: FAIL: " + msg)
     sys.exit(1)
-
-
-def gltf_json(path):
-    """The JSON of a .glb (its first chunk) or .gltf."""
-    with open(path, "rb") as f:
-        data = f.read()
-    if data[:4] == b"glTF":
-        length, kind = struct.unpack_from("<II", data, 12)
-        if kind != 0x4E4F534A:
-            fail(path + ": the first GLB chunk is not JSON")
-        return json.loads(data[20:20 + length].decode("utf-8"))
-    return json.loads(data.decode("utf-8"))
 
 
 def blender_axes(x, y, z):
@@ -164,11 +150,7 @@ def main():
         animation made active. Returns the scene."""
         bpy.ops.wm.read_factory_settings(use_empty=True)  # no Cube/Camera/Light to clash with node names
         scene = bpy.context.scene
-        scene.render.fps = fps
-        scene.render.fps_base = 1.0
-        scene.frame_start = 0
-        scene.frame_set(0)
-        result = bpy.ops.import_scene.gltf(filepath=clip, **options)
+        result = import_at_rate(clip, fps, **options)
         if result != {"FINISHED"}:
             fail("%s: import_scene.gltf returned %s" % (name, result))
         scene.frame_start = 0
@@ -178,23 +160,11 @@ def main():
         # active action of each object that has it (Dope Sheet > Action
         # Editor), after Blender has shown the imported scene at frame 0.
         scene.frame_set(0)
-        activated = 0
-        for o in scene.objects:
-            ad = o.animation_data
-            if not ad:
-                continue
-            wanted = None
-            for track in ad.nla_tracks:
-                if track.name == anim_name and track.strips:
-                    wanted = track.strips[0].action
-            if ad.action is not None and ad.action != wanted:
-                print("%s:   %s: the importer made %r active; %r set instead"
-                      % (name, o.name, ad.action.name, wanted.name if wanted else None))
-            if wanted is None and ad.action is not None and ad.action.name.startswith(anim_name + "_"):
-                wanted = ad.action
-            ad.action = wanted
-            activated += wanted is not None
-        if activated == 0:
+
+        def note(o, had, wanted):
+            print("%s:   %s: the importer made %r active; %r set instead"
+                  % (name, o.name, had.name, wanted.name if wanted else None))
+        if make_active(scene, anim_name, note) == 0:
             fail("%s: no object carries an NLA track %r" % (name, anim_name))
         return scene
 
@@ -269,13 +239,7 @@ def main():
         where, what = locator(scene, node)
         worst, worst_key, misses = 0.0, 0, 0
         for i, t in enumerate(times):
-            frame = t * fps
-            whole = math.floor(frame + 1e-9)
-            sub = frame - whole
-            if sub < 1e-6:
-                scene.frame_set(whole)
-            else:
-                scene.frame_set(whole, subframe=sub)
+            go_to_time(scene, t)
             d = dist(where(), blender_axes(*hand_gltf[i]))
             if d > worst:
                 worst, worst_key = d, i
@@ -285,9 +249,7 @@ def main():
         ok = misses == 0
         if not ok:
             # Why: the joints above the hand the clip leaves to Blender.
-            frame = times[worst_key] * fps
-            whole = math.floor(frame + 1e-9)
-            scene.frame_set(whole, subframe=frame - whole) if frame - whole > 1e-6 else scene.frame_set(whole)
+            go_to_time(scene, times[worst_key])
             moved = [(b, d) for b, d in unkeyed_ancestors(scene, node) if d > tolerance]
             if moved:
                 print("%s:   why: at key %d, joints above the hand that %r does not key are off their glTF "
