@@ -201,34 +201,19 @@ static void fixture_init(fixture *f) {
   memset(f, 0, sizeof *f);
   f->segments[0] = (intomo_fit_segment){0.0, 0.5, 0.25, 0.26, 0.01, 0.36};
   f->segments[1] = (intomo_fit_segment){0.5, 1.2, 0.84, 0.85, 0.01, 0.52};
-  intomo_fit_report *r = &f->report;
-  r->segment_count = 2;
-  r->segments = f->segments;
   f->knots[0] = (intomo_fit_knot){0.0, INTOMO_KNOT_START};
   f->knots[1] = (intomo_fit_knot){0.25, INTOMO_KNOT_SHAPE};
   f->knots[2] = (intomo_fit_knot){0.5, INTOMO_KNOT_VIA};
   f->knots[3] = (intomo_fit_knot){1.2, INTOMO_KNOT_END};
-  r->knot_count = 4;
-  r->knots = f->knots;
-  r->via_count = 1;
-  r->shape_knot_count = 1;
-  r->dimensionless_jerk = 2500.0;
-  r->duration_s = 1.2;
-  r->active_start_s = 0.1;
-  r->audio_per_motion_s = 1.0;
-  r->k_m_per_s = 0.0512;
-  r->r_squared = 0.95;
-  r->rms_m_per_s = NAN;
-  r->end_point_error_m = 1.5e-7;
-  r->path_length_m = 0.31;
-  r->straight_distance_m = 0.3;
-  r->peak_speed_m_per_s = 0.52;
-  r->peak_speed_time_s = 0.85;
-  r->peak_target_time_s = 0.84;
-  r->peak_jerk_m_per_s3 = INFINITY;
-  r->iterations = 12;
-  r->solve_time_s = 0.004;
-  r->converged = 1;
+  intomo_fit_report *r = &f->report;
+  *r = (intomo_fit_report){
+      .segment_count = 2, .segments = f->segments, .knot_count = 4, .knots = f->knots,
+      .via_count = 1, .shape_knot_count = 1, .dimensionless_jerk = 2500.0, .duration_s = 1.2,
+      .active_start_s = 0.1, .audio_per_motion_s = 1.0, .k_m_per_s = 0.0512, .r_squared = 0.95,
+      .rms_m_per_s = NAN, .end_point_error_m = 1.5e-7, .path_length_m = 0.31,
+      .straight_distance_m = 0.3, .peak_speed_m_per_s = 0.52, .peak_speed_time_s = 0.85,
+      .peak_target_time_s = 0.84, .peak_jerk_m_per_s3 = INFINITY, .iterations = 12,
+      .solve_time_s = 0.004, .converged = 1};
   snprintf(r->termination, sizeof r->termination, "CONVERGENCE: Function tolerance reached");
 
   f->peaks[0] = (intomo_peak){35, 0.35, 6.5, 5.0};
