@@ -26,13 +26,13 @@
 import json
 import math
 import os
-import struct
 import sys
 
 import numpy
 
-if numpy.__dict__.get("bool") is not bool:
-    numpy.bool = bool  # Blender 3.4.1's io_scene_gltf2 calls np.bool
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+# The numpy workaround, then bpy (scripts/blender_gltf.py).
+from blender_gltf import gltf_json, import_at_rate, make_active  # noqa: E402
 
 import bpy  # noqa: E402
 from mathutils import Vector  # noqa: E402
@@ -43,15 +43,6 @@ PERCENTS = (0, 30, 60, 100)
 def fail(msg):
     print("render_reach: " + msg)
     sys.exit(1)
-
-
-def gltf_json(path):
-    with open(path, "rb") as f:
-        data = f.read()
-    if data[:4] == b"glTF":
-        length, kind = struct.unpack_from("<II", data, 12)
-        return json.loads(data[20:20 + length].decode("utf-8"))
-    return json.loads(data.decode("utf-8"))
 
 
 def to_blender(v):
@@ -139,28 +130,11 @@ def main():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
-    scene.render.fps = fps
-    scene.render.fps_base = 1.0
-    scene.frame_start = 0
-    scene.frame_set(0)
-    if bpy.ops.import_scene.gltf(filepath=opts["clip"]) != {"FINISHED"}:
+    if import_at_rate(opts["clip"], fps) != {"FINISHED"}:
         fail("%s: import failed" % opts["clip"])
     scene.frame_start = 0
     scene.frame_end = max(1, math.ceil(frame_end - 1e-6))
-    activated = 0
-    for o in scene.objects:
-        ad = o.animation_data
-        if not ad:
-            continue
-        wanted = None
-        for track in ad.nla_tracks:
-            if track.name == anim_name and track.strips:
-                wanted = track.strips[0].action
-        if wanted is None and ad.action is not None and ad.action.name.startswith(anim_name + "_"):
-            wanted = ad.action
-        ad.action = wanted
-        activated += wanted is not None
-    if activated == 0:
+    if make_active(scene, anim_name) == 0:
         fail("%s: no object plays %r after the import" % (opts["clip"], anim_name))
 
     # The body: the hierarchy that holds the reaching arm.

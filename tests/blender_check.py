@@ -44,8 +44,8 @@ import sys
 
 import numpy
 
-sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-# The numpy workaround, then bpy (tests/blender_gltf.py).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "scripts"))
+# The numpy workaround, then bpy (scripts/blender_gltf.py).
 from blender_gltf import (  # noqa: E402
     NUMPY_BOOL_NEEDED, UNITS_PER_METRE, gltf_json, go_to_time, import_at_rate, make_active)
 

@@ -1,6 +1,6 @@
-# What the Blender tests share (tests/blender_check.py and
-# tests/blender_addon_check.py, run inside headless Blender 3.4): a clip
-# imported the way a user must, with its animation playing.
+# A clip imported into Blender 3.4 the way a user must, with its animation
+# playing: what tests/blender_check.py, tests/blender_addon_check.py and
+# scripts/render_reach.py share (each puts scripts/ on sys.path first).
 #
 # Importing this module applies the numpy workaround before bpy loads:
 # Debian's Blender 3.4.1 glTF importer calls np.bool (gone from numpy 1.24) on
