@@ -138,11 +138,12 @@ imports_of() {
 # Blender scripts import, then list every module file loaded.
 "$cli" fit "$src/samples/one-accent.wav" -o "$work/clip.glb" -q 2> "$work/fit.err" \
   || { cat "$work/fit.err" >&2; bad "intomo fit failed: no clip for Blender to import"; }
-mapfile -t blender_scripts < <(ls "$src"/tests/blender*.py "$src"/blender/*/*.py 2>/dev/null)
+mapfile -t blender_scripts < <(ls "$src"/tests/blender*.py "$src"/scripts/blender_gltf.py "$src"/blender/*/*.py 2>/dev/null)
 imports_of "${blender_scripts[@]}" > "$work/blender-imports.txt"
 cat > "$work/modules.py" <<'PY'
 import importlib, sys
-out, clip, names = sys.argv[sys.argv.index("--") + 1:]
+out, clip, names, scripts = sys.argv[sys.argv.index("--") + 1:]
+sys.path.insert(0, scripts)  # the Blender scripts' shared module, scripts/blender_gltf.py
 # What Blender loads by itself at start (site's .pth files of whatever is
 # installed here) is not what importing a clip needs.
 at_start = set(sys.modules)
@@ -172,7 +173,7 @@ with open(out, "w") as f:
 PY
 if command -v blender > /dev/null; then
   if blender -b --factory-startup --python-exit-code 1 --python "$work/modules.py" -- \
-      "$work/blender-modules.txt" "$work/clip.glb" "$work/blender-imports.txt" \
+      "$work/blender-modules.txt" "$work/clip.glb" "$work/blender-imports.txt" "$src/scripts" \
       > "$work/blender.log" 2>&1; then
     sort -u "$work/blender-modules.txt" -o "$work/blender-modules.txt"
     echo "deps: Blender loaded $(wc -l < "$work/blender-modules.txt") module files"
