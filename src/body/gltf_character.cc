@@ -716,7 +716,7 @@ using Buffers = std::vector<std::vector<unsigned char>>;
 
 // The surface as it is read: the skinned and the rigid points, the
 // triangles of each list as indices into it (for the points between
-// vertices, DensifySurface), and the accessors' values, kept between
+// vertices, Densified), and the accessors' values, kept between
 // primitives so that each read reuses the memory of the last.
 struct SurfaceRead {
   std::vector<intomo_surface_point> skinned, rigid;
@@ -865,12 +865,11 @@ double SurfaceExtent(const std::vector<intomo_surface_point> &list) {
                    (hi[2] - lo[2]) * (hi[2] - lo[2]));
 }
 
-// Points inside the triangle a b c about every spacing (up to 24 steps an
-// edge; none when its longest edge is shorter than two), each carried by
-// the joint of its nearest corner, appended to list.
-void FillTriangle(const intomo_surface_point &a, const intomo_surface_point &b,
-                  const intomo_surface_point &c, double spacing,
-                  std::vector<intomo_surface_point> *list) {
+// How many steps an edge of the triangle a b c is cut into so that its
+// points lie about every spacing (up to 24; 0 when its longest edge is
+// shorter than two spacings, and the triangle adds no point).
+int TriangleSteps(const intomo_surface_point &a, const intomo_surface_point &b,
+                  const intomo_surface_point &c, double spacing) {
   double longest = 0.0;
   const intomo_surface_point *corner[3] = {&a, &b, &c};
   for (int e = 0; e < 3; e++) {
@@ -879,50 +878,102 @@ void FillTriangle(const intomo_surface_point &a, const intomo_surface_point &b,
                                            (p[2] - q[2]) * (p[2] - q[2])));
   }
   const int steps = static_cast<int>(std::fmin(std::ceil(longest / spacing), 24.0));
-  if (steps < 2) return;
-  for (int i = 0; i <= steps; i++)
-    for (int j = 0; i + j <= steps; j++) {
-      const int l = steps - i - j;
-      if ((i == steps) || (j == steps) || (l == steps)) continue;  // a corner: there already
-      const double u = static_cast<double>(i) / steps, v = static_cast<double>(j) / steps,
-                   w = static_cast<double>(l) / steps;
-      intomo_surface_point p{};
-      for (int d = 0; d < 3; d++)
-        p.position_m[d] = static_cast<float>(u * a.position_m[d] + v * b.position_m[d] +
-                                             w * c.position_m[d]);
-      p.joint = u >= v && u >= w ? a.joint : v >= w ? b.joint : c.joint;
-      list->push_back(p);
-    }
+  return steps < 2 ? 0 : steps;
 }
 
-// Points between the vertices of large triangles, about every 1/150 of
-// the surface's extent, so that a box's face is there and not only its
-// corners (the list at most kMaxSurfaceRead points).
-void DensifySurface(std::vector<intomo_surface_point> *list, const std::vector<uint32_t> &triangles) {
-  if (list->empty() || triangles.empty()) return;
-  const double spacing = SurfaceExtent(*list) / 150.0;
-  if (!(spacing > 0.0)) return;
-  const size_t vertices = list->size();
-  for (size_t k = 0; k + 2 < triangles.size() && list->size() < kMaxSurfaceRead; k += 3) {
-    if (triangles[k] >= vertices || triangles[k + 1] >= vertices || triangles[k + 2] >= vertices) continue;
-    // Copies: the list grows under them.
-    const intomo_surface_point a = (*list)[triangles[k]], b = (*list)[triangles[k + 1]],
-                               c = (*list)[triangles[k + 2]];
-    FillTriangle(a, b, c, spacing, list);
+// The points a triangle cut into `steps` adds: the grid's points but its
+// three corners.
+size_t FilledCount(int steps) {
+  return steps < 2 ? 0 : static_cast<size_t>((steps + 1) * (steps + 2) / 2 - 3);
+}
+
+// The surface densified: the vertices of list, then, triangle by triangle
+// while fewer than kMaxSurfaceRead points have been made, points inside
+// each large triangle about every 1/150 of the surface's extent, so that a
+// box's face is there and not only its corners; each point inside carried
+// by the joint of its nearest corner. Of that sequence only every step-th
+// point is kept (the first, the step+1-th, ...): the dense list itself is
+// never built, so that a large mesh costs no memory for points dropped.
+class Densified {
+ public:
+  Densified(const std::vector<intomo_surface_point> &list, const std::vector<uint32_t> &triangles)
+      : list_(list), triangles_(triangles) {
+    spacing_ = list.empty() || triangles.empty() ? 0.0 : SurfaceExtent(list) / 150.0;
   }
-}
 
-// At most kMaxSurfaceKept points of from, evenly, into a new array *to
-// (std::free; left alone when from is empty); false when out of memory.
-bool KeepEvenly(const std::vector<intomo_surface_point> &from, intomo_surface_point **to,
-                size_t *count) {
-  const size_t step = from.size() > kMaxSurfaceKept ? (from.size() + kMaxSurfaceKept - 1) / kMaxSurfaceKept : 1;
-  const size_t kept = (from.size() + step - 1) / step;
+  // How many points the densified surface has.
+  size_t Count() const {
+    size_t total = list_.size();
+    if (!(spacing_ > 0.0)) return total;
+    for (size_t k = 0; k + 2 < triangles_.size() && total < kMaxSurfaceRead; k += 3)
+      if (Whole(k))
+        total += FilledCount(TriangleSteps(Corner(k, 0), Corner(k, 1), Corner(k, 2), spacing_));
+    return total;
+  }
+
+  // Points 0, step, 2 step, ... of it into to (room for all of them).
+  void Keep(size_t step, intomo_surface_point *to) const {
+    size_t next = 0, k_out = 0;
+    for (; next < list_.size(); next += step) to[k_out++] = list_[next];
+    if (!(spacing_ > 0.0)) return;
+    size_t made = list_.size();
+    for (size_t k = 0; k + 2 < triangles_.size() && made < kMaxSurfaceRead; k += 3) {
+      if (!Whole(k)) continue;
+      const intomo_surface_point &a = Corner(k, 0), &b = Corner(k, 1), &c = Corner(k, 2);
+      const int steps = TriangleSteps(a, b, c, spacing_);
+      const size_t adds = FilledCount(steps);
+      if (next < made + adds) Fill(a, b, c, steps, made, step, &next, to, &k_out);
+      made += adds;
+    }
+  }
+
+ private:
+  bool Whole(size_t k) const {
+    return triangles_[k] < list_.size() && triangles_[k + 1] < list_.size() &&
+           triangles_[k + 2] < list_.size();
+  }
+  const intomo_surface_point &Corner(size_t k, int c) const { return list_[triangles_[k + c]]; }
+
+  // The triangle's points (numbered from first in the sequence) that are
+  // the next to keep, each step after the last.
+  static void Fill(const intomo_surface_point &a, const intomo_surface_point &b,
+                   const intomo_surface_point &c, int steps, size_t first, size_t step,
+                   size_t *next, intomo_surface_point *to, size_t *k_out) {
+    size_t index = first;
+    for (int i = 0; i <= steps; i++)
+      for (int j = 0; i + j <= steps; j++) {
+        const int l = steps - i - j;
+        if ((i == steps) || (j == steps) || (l == steps)) continue;  // a corner: there already
+        if (index++ != *next) continue;
+        *next += step;
+        const double u = static_cast<double>(i) / steps, v = static_cast<double>(j) / steps,
+                     w = static_cast<double>(l) / steps;
+        intomo_surface_point p{};
+        for (int d = 0; d < 3; d++)
+          p.position_m[d] = static_cast<float>(u * a.position_m[d] + v * b.position_m[d] +
+                                               w * c.position_m[d]);
+        p.joint = u >= v && u >= w ? a.joint : v >= w ? b.joint : c.joint;
+        to[(*k_out)++] = p;
+      }
+  }
+
+  const std::vector<intomo_surface_point> &list_;
+  const std::vector<uint32_t> &triangles_;
+  double spacing_;
+};
+
+// At most kMaxSurfaceKept points of the densified surface, evenly, into a
+// new array *to (std::free; left alone when it has none); false when out of
+// memory.
+bool KeepEvenly(const Densified &surface, intomo_surface_point **to, size_t *count) {
+  const size_t total = surface.Count();
+  const size_t step = total > kMaxSurfaceKept ? (total + kMaxSurfaceKept - 1) / kMaxSurfaceKept : 1;
+  const size_t kept = (total + step - 1) / step;
   *count = 0;
   if (kept == 0) return true;
   *to = static_cast<intomo_surface_point *>(std::calloc(kept, sizeof **to));
   if (!*to) return false;
-  for (size_t i = 0, k = 0; i < from.size() && k < kept; i += step) (*to)[k++] = from[i];
+  surface.Keep(step, *to);
   *count = kept;
   return true;
 }
@@ -947,11 +998,10 @@ intomo_status ReadSurface(const tinygltf::Model &model, const Buffers &buffers,
     for (const tinygltf::Primitive &primitive : model.meshes[node.mesh].primitives)
       ReadPrimitive(model, buffers, world, i, skin, joint_matrix, primitive, &r);
   }
-  DensifySurface(&r.skinned, r.skinned_triangles);
-  DensifySurface(&r.rigid, r.rigid_triangles);
+  const Densified skinned(r.skinned, r.skinned_triangles), rigid(r.rigid, r.rigid_triangles);
   out->surface_kind = r.skinned.empty() ? INTOMO_SURFACE_MESHES : INTOMO_SURFACE_SKINNED;
-  if (!KeepEvenly(r.skinned.empty() ? r.rigid : r.skinned, &out->surface, &out->surface_count) ||
-      (!r.skinned.empty() && !KeepEvenly(r.rigid, &out->attached, &out->attached_count)))
+  if (!KeepEvenly(r.skinned.empty() ? rigid : skinned, &out->surface, &out->surface_count) ||
+      (!r.skinned.empty() && !KeepEvenly(rigid, &out->attached, &out->attached_count)))
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "%s: out of memory", name.c_str());
   return INTOMO_OK;
 }
