@@ -935,17 +935,18 @@ class Densified {
   const intomo_surface_point &Corner(size_t k, int c) const { return list_[triangles_[k + c]]; }
 
   // The triangle's points (numbered from first in the sequence) that are
-  // the next to keep, each step after the last.
+  // the next to keep, each step after the last. Row i of the grid holds the
+  // points (i, j), j = 0 .. steps - i, but its corners: (0, 0) and
+  // (0, steps) in row 0, row `steps` only the corner (steps, 0).
   static void Fill(const intomo_surface_point &a, const intomo_surface_point &b,
                    const intomo_surface_point &c, int steps, size_t first, size_t step,
                    size_t *next, intomo_surface_point *to, size_t *k_out) {
-    size_t index = first;
-    for (int i = 0; i <= steps; i++)
-      for (int j = 0; i + j <= steps; j++) {
-        const int l = steps - i - j;
-        if ((i == steps) || (j == steps) || (l == steps)) continue;  // a corner: there already
-        if (index++ != *next) continue;
-        *next += step;
+    size_t index = first;  // the sequence's number of the row's first point
+    for (int i = 0; i < steps; i++) {
+      const int j_first = i == 0 ? 1 : 0, j_last = i == 0 ? steps - 1 : steps - i;
+      const size_t row = static_cast<size_t>(j_last - j_first + 1);
+      for (; *next < index + row; *next += step) {
+        const int j = j_first + static_cast<int>(*next - index), l = steps - i - j;
         const double u = static_cast<double>(i) / steps, v = static_cast<double>(j) / steps,
                      w = static_cast<double>(l) / steps;
         intomo_surface_point p{};
@@ -955,6 +956,8 @@ class Densified {
         p.joint = u >= v && u >= w ? a.joint : v >= w ? b.joint : c.joint;
         to[(*k_out)++] = p;
       }
+      index += row;
+    }
   }
 
   const std::vector<intomo_surface_point> &list_;
