@@ -23,6 +23,8 @@ libraries) when they first read or write audio, not at start (cmake/sndfile_on_d
 find_package(Ceres 2.1 REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# The pipeline loads the body on a second thread (src/pipeline/pipeline.c).
+find_package(Threads REQUIRED)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile>=1.2)
@@ -125,7 +127,7 @@ target_compile_definitions(intomo PRIVATE INTOMO_VERSION_STRING="${PROJECT_VERSI
   INTOMO_THREE_VERSION="${INTOMO_THREE_VERSION}")
 target_link_libraries(intomo
   PRIVATE $<BUILD_INTERFACE:intomo_warnings> Ceres::ceres ${INTOMO_TINYGLTF} nlohmann_json::nlohmann_json
-          PkgConfig::KISSFFT ${INTOMO_SNDFILE} ${CMAKE_DL_LIBS} m)
+          PkgConfig::KISSFFT ${INTOMO_SNDFILE} Threads::Threads ${CMAKE_DL_LIBS} m)
 target_include_directories(intomo PRIVATE ${SNDFILE_INCLUDE_DIRS})
 set_target_properties(intomo PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

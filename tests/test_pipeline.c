@@ -2,7 +2,8 @@
  * writes the files it names and fills the result; via-points given skip the
  * segmentation; a voice-less input fails at the analysis and an unwritable
  * output at the write, with nothing written; the body refuses a target
- * beyond its reach; on a test character whose straight reach passes through
+ * beyond its reach; loading the body while the input is analysed changes
+ * nothing; on a test character whose straight reach passes through
  * the body, the fit goes round it and is continuous in its target. Files go to a temporary folder under INTOMO_BUILD_DIR
  * (else /tmp); the samples come from INTOMO_SOURCE_DIR (else "."). */
 #define _XOPEN_SOURCE 700
@@ -323,6 +324,95 @@ static void test_target_beyond_reach(void) {
   intomo_character_destroy(&body);
 }
 
+/* intomo_pipeline_load_and_run_file makes the files that
+ * intomo_pipeline_body_load then intomo_pipeline_run_file make, byte for
+ * byte; it says a refused body before a missing input, and a missing input
+ * once the body is loaded; with standard input and a refused body it never
+ * reads the input (a pipe nobody closes would hang it). */
+static void test_load_and_run_file(void) {
+  char clip[2][1024], csv[2][1024];
+  intomo_pipeline_result r = {0};
+  intomo_error err = {0};
+  for (int way = 0; way < 2; way++) {
+    intomo_pipeline_options o;
+    intomo_pipeline_options_default(&o);
+    o.input_name = sample;
+    o.outputs.clip_path = in_folder(clip[way], sizeof clip[way], way ? "one.glb" : "two.glb");
+    o.outputs.csv_path = in_folder(csv[way], sizeof csv[way], way ? "one.csv" : "two.csv");
+    intomo_character body;
+    if (way == 0) {
+      CHECK_STATUS(intomo_pipeline_body_load(&o, &body, NULL, &err), INTOMO_OK);
+      CHECK_STATUS(intomo_pipeline_run_file(sample, &o, &r, &err), INTOMO_OK);
+    } else {
+      CHECK_STATUS(intomo_pipeline_load_and_run_file(sample, &o, &body, &r, &err), INTOMO_OK);
+      CHECK(o.body.loaded == &body && r.failed_step == INTOMO_STEP_NONE);
+      CHECK(r.report.segment_count == 3 && r.decode_s > 0.0 && r.analyse_s > 0.0);
+    }
+    intomo_pipeline_result_destroy(&r);
+    intomo_character_destroy(&body);
+  }
+  for (int file = 0; file < 2; file++) {
+    size_t size[2] = {0, 0};
+    char *bytes[2];
+    for (int way = 0; way < 2; way++) bytes[way] = read_all(file ? csv[way] : clip[way], &size[way]);
+    CHECK(bytes[0] && bytes[1] && size[0] > 1000 && size[0] == size[1] &&
+          memcmp(bytes[0], bytes[1], size[0]) == 0);
+    free(bytes[0]);
+    free(bytes[1]);
+  }
+  empty_folder();
+
+  /* A target beyond reach and an input that is not there: the body's refusal. */
+  char missing[1024], out[1024];
+  in_folder(missing, sizeof missing, "not-there.wav");
+  intomo_pipeline_options o;
+  intomo_pipeline_options_default(&o);
+  o.input_name = missing;
+  o.outputs.clip_path = in_folder(out, sizeof out, "x.glb");
+  o.target_given = 1;
+  o.endpoints.target_m[2] = o.endpoints.start_m[2] + 3.0;
+  intomo_character body;
+  CHECK_STATUS(intomo_pipeline_load_and_run_file(missing, &o, &body, &r, &err),
+               INTOMO_ERR_OUT_OF_REACH);
+  CHECK(r.failed_step == INTOMO_STEP_TARGET && o.body.loaded == NULL);
+  intomo_character_destroy(&body);
+  /* A character that is not there either: the body's step again. */
+  char no_character[1024];
+  o.body.character_path = in_folder(no_character, sizeof no_character, "nobody.glb");
+  CHECK_STATUS(intomo_pipeline_load_and_run_file(missing, &o, &body, &r, &err), INTOMO_ERR_IO);
+  CHECK(r.failed_step == INTOMO_STEP_BODY);
+  CHECK_CONTAINS(err.message, "nobody.glb");
+  intomo_character_destroy(&body);
+  /* The body loads, the input is not there: the decode's failure. */
+  intomo_pipeline_options_default(&o);
+  o.outputs.clip_path = out;
+  CHECK(intomo_pipeline_load_and_run_file(missing, &o, &body, &r, &err) != INTOMO_OK);
+  CHECK(r.failed_step == INTOMO_STEP_DECODE && o.body.loaded == &body);
+  CHECK_CONTAINS(err.message, "not-there.wav");
+  intomo_pipeline_result_destroy(&r);
+  intomo_character_destroy(&body);
+  CHECK(entries() == 0);
+
+  /* Standard input that never ends, and a refused body: no wait. */
+  int ends[2];
+  CHECK(pipe(ends) == 0);
+  const int saved = dup(0);
+  CHECK(dup2(ends[0], 0) == 0);
+  intomo_pipeline_options_default(&o);
+  o.outputs.clip_path = out;
+  o.target_given = 1;
+  o.endpoints.target_m[2] = o.endpoints.start_m[2] + 3.0;
+  CHECK_STATUS(intomo_pipeline_load_and_run_file("-", &o, &body, &r, &err),
+               INTOMO_ERR_OUT_OF_REACH);
+  CHECK(r.failed_step == INTOMO_STEP_TARGET);
+  intomo_character_destroy(&body);
+  CHECK(dup2(saved, 0) == 0);
+  close(saved);
+  close(ends[0]);
+  close(ends[1]);
+  CHECK(entries() == 0);
+}
+
 static double distance(const double a[3], const double b[3]) {
   return sqrt(pow(a[0] - b[0], 2) + pow(a[1] - b[1], 2) + pow(a[2] - b[2], 2));
 }
@@ -400,6 +490,7 @@ int main(void) {
   test_no_voice();
   test_unwritable_output();
   test_target_beyond_reach();
+  test_load_and_run_file();
   test_mage_hand_named();
   empty_folder();
   CHECK(rmdir(dir) == 0);

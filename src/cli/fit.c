@@ -147,20 +147,28 @@ int cli_check_clip_output(const cli_options *o) {
   return 0;
 }
 
-int cli_load_body(cli_options *o, intomo_character *character) {
-  intomo_error err;
-  intomo_pipeline_step step;
-  if (intomo_pipeline_body_load(&o->run, character, &step, &err) != INTOMO_OK) {
-    if (step == INTOMO_STEP_BODY_REACH)
-      return cli_fail("%s; give --start and --target", err.message);
-    if (step == INTOMO_STEP_TARGET)
-      return cli_fail("%s; move --target nearer%s", err.message,
-                      o->run.body.character_path ? "" : ", or use --rig none");
-    return cli_fail("%s", err.message);
-  }
+/* The body's refusal, with the option that helps. */
+static int refuse_body(const cli_options *o, intomo_pipeline_step step, const intomo_error *err) {
+  if (step == INTOMO_STEP_BODY_REACH) return cli_fail("%s; give --start and --target", err->message);
+  if (step == INTOMO_STEP_TARGET)
+    return cli_fail("%s; move --target nearer%s", err->message,
+                    o->run.body.character_path ? "" : ", or use --rig none");
+  return cli_fail("%s", err->message);
+}
+
+/* The character's warning, if it has one. */
+static void warn_character(const cli_options *o, const intomo_character *character) {
   if (character->warning[0] && !o->quiet)
     fprintf(stderr, "intomo: %s: warning: %s\n", cli_shown(o->run.body.character_path),
             cli_shown(character->warning));
+}
+
+int cli_load_body(cli_options *o, intomo_character *character) {
+  intomo_error err;
+  intomo_pipeline_step step;
+  if (intomo_pipeline_body_load(&o->run, character, &step, &err) != INTOMO_OK)
+    return refuse_body(o, step, &err);
+  warn_character(o, character);
   return 0;
 }
 
@@ -321,6 +329,36 @@ static int refuse_run(const cli_options *o, const intomo_pipeline_result *run,
   return cli_fail("%s", err->message);
 }
 
+/* What is said after a run (status, err: its end), and what a take's
+ * comparison needs into result (may be NULL); frees run. */
+static int finish_run(const cli_options *o, const intomo_pipeline_options *run_options,
+                      intomo_pipeline_result *run, intomo_status status, const intomo_error *err,
+                      double started_s, int files_listed_elsewhere, cli_fit_result *result) {
+  int rc = status == INTOMO_OK ? 0 : refuse_run(o, run, status, err);
+  if (rc == 0 && result) {
+    const intomo_fit_report *r = &run->report;
+    result->r_squared = r->r_squared;
+    result->segment_count = r->segment_count;
+    result->duration_s = r->duration_s;
+    result->peak_count = r->segment_count < CLI_MAX_PEAKS ? r->segment_count : CLI_MAX_PEAKS;
+    for (size_t i = 0; i < result->peak_count; i++)
+      result->peak_time_s[i] = r->segments[i].peak_target_time_s;
+    result->seconds_after_audio = cli_now_s() - started_s - run->decode_s;
+  }
+  const cli_printer printer = cli_printer_for(o);
+  if (rc == 0)
+    print_summary(&printer, o, run_options->input_name ? run_options->input_name : "input", run,
+                  files_listed_elsewhere);
+  if (rc == 0 && o->verbose && !o->quiet)
+    fprintf(printer.stream,
+            "stages: decode %.1f ms, analyse %.1f ms, segment %.1f ms, fit %.1f ms (Ceres %.1f "
+            "ms, %d iterations), export %.1f ms\n",
+            1e3 * run->decode_s, 1e3 * run->analyse_s, 1e3 * run->segment_s, 1e3 * run->fit_s,
+            1e3 * run->report.solve_time_s, run->report.iterations, 1e3 * run->outputs_s);
+  intomo_pipeline_result_destroy(run);
+  return rc;
+}
+
 int cli_fit(const cli_options *o, const intomo_pipeline_options *run_options,
             const intomo_audio *audio, int files_listed_elsewhere, cli_fit_result *result) {
   const double started_s = cli_now_s();
@@ -329,27 +367,21 @@ int cli_fit(const cli_options *o, const intomo_pipeline_options *run_options,
   const intomo_status status =
       audio ? intomo_pipeline_run(audio, run_options, &run, &err)
             : intomo_pipeline_run_file(o->input, run_options, &run, &err);
-  int rc = status == INTOMO_OK ? 0 : refuse_run(o, &run, status, &err);
-  if (rc == 0 && result) {
-    const intomo_fit_report *r = &run.report;
-    result->r_squared = r->r_squared;
-    result->segment_count = r->segment_count;
-    result->duration_s = r->duration_s;
-    result->peak_count = r->segment_count < CLI_MAX_PEAKS ? r->segment_count : CLI_MAX_PEAKS;
-    for (size_t i = 0; i < result->peak_count; i++)
-      result->peak_time_s[i] = r->segments[i].peak_target_time_s;
-    result->seconds_after_audio = cli_now_s() - started_s - run.decode_s;
+  return finish_run(o, run_options, &run, status, &err, started_s, files_listed_elsewhere,
+                    result);
+}
+
+int cli_fit_loading_body(cli_options *o, intomo_character *character) {
+  const double started_s = cli_now_s();
+  intomo_pipeline_result run = {0};
+  intomo_error err;
+  const intomo_status status =
+      intomo_pipeline_load_and_run_file(o->input, &o->run, character, &run, &err);
+  const intomo_pipeline_step step = run.failed_step;
+  if (step == INTOMO_STEP_BODY || step == INTOMO_STEP_BODY_REACH || step == INTOMO_STEP_TARGET) {
+    intomo_pipeline_result_destroy(&run);
+    return refuse_body(o, step, &err);
   }
-  const cli_printer printer = cli_printer_for(o);
-  if (rc == 0)
-    print_summary(&printer, o, run_options->input_name ? run_options->input_name : "input", &run,
-                  files_listed_elsewhere);
-  if (rc == 0 && o->verbose && !o->quiet)
-    fprintf(printer.stream,
-            "stages: decode %.1f ms, analyse %.1f ms, segment %.1f ms, fit %.1f ms (Ceres %.1f "
-            "ms, %d iterations), export %.1f ms\n",
-            1e3 * run.decode_s, 1e3 * run.analyse_s, 1e3 * run.segment_s, 1e3 * run.fit_s,
-            1e3 * run.report.solve_time_s, run.report.iterations, 1e3 * run.outputs_s);
-  intomo_pipeline_result_destroy(&run);
-  return rc;
+  if (o->run.body.loaded) warn_character(o, character);
+  return finish_run(o, &o->run, &run, status, &err, started_s, 0, NULL);
 }

@@ -44,5 +44,10 @@ int cli_load_body(cli_options *o, intomo_character *character);
  * one-line message; no output is written then. */
 int cli_fit(const cli_options *o, const intomo_pipeline_options *run, const intomo_audio *audio,
             int files_listed_elsewhere, cli_fit_result *result);
+/* cli_load_body and cli_fit on o->input in one (`intomo fit`): the body is
+ * loaded while the input is decoded and analysed
+ * (intomo_pipeline_load_and_run_file); what is said, and when, is as the
+ * two calls would say it. The caller frees *character. */
+int cli_fit_loading_body(cli_options *o, intomo_character *character);
 
 #endif

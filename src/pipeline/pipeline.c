@@ -4,6 +4,7 @@
 #include "intomo/pipeline/pipeline.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <string.h>
@@ -359,9 +360,18 @@ static intomo_status outputs(const intomo_audio *audio, const intomo_pipeline_op
 
 /* --- the pipeline --------------------------------------------------------- */
 
-intomo_status intomo_pipeline_run(const intomo_audio *audio, const intomo_pipeline_options *o,
-                                  intomo_pipeline_result *r, intomo_error *err) {
-  if (!r) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "pipeline: no result given");
+/* The steps after the analysis. */
+static intomo_status run_from_contour(const intomo_audio *audio, const intomo_pipeline_options *o,
+                                      intomo_pipeline_result *r, intomo_error *err) {
+  intomo_status status = segment(o, r, err);
+  if (status == INTOMO_OK) status = fit(o, r, err);
+  if (status == INTOMO_OK) status = outputs(audio, o, r, err);
+  return status;
+}
+
+/* Checks the audio and the options, and zeroes r but its decode time. */
+static intomo_status start_run(const intomo_audio *audio, const intomo_pipeline_options *o,
+                               intomo_pipeline_result *r, intomo_error *err) {
   const double decode_s = r->decode_s;
   memset(r, 0, sizeof *r);
   r->decode_s = decode_s;
@@ -369,11 +379,29 @@ intomo_status intomo_pipeline_run(const intomo_audio *audio, const intomo_pipeli
     return failed(r, INTOMO_STEP_ANALYSE,
                   intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                                    "pipeline: no audio or no options given"));
-  intomo_status status = analyse(audio, o, r, err);
-  if (status == INTOMO_OK) status = segment(o, r, err);
-  if (status == INTOMO_OK) status = fit(o, r, err);
-  if (status == INTOMO_OK) status = outputs(audio, o, r, err);
+  return INTOMO_OK;
+}
+
+intomo_status intomo_pipeline_run(const intomo_audio *audio, const intomo_pipeline_options *o,
+                                  intomo_pipeline_result *r, intomo_error *err) {
+  if (!r) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "pipeline: no result given");
+  intomo_status status = start_run(audio, o, r, err);
+  if (status == INTOMO_OK) status = analyse(audio, o, r, err);
+  if (status == INTOMO_OK) status = run_from_contour(audio, o, r, err);
   return status;
+}
+
+/* The file decoded into *audio and analysed into r (r zeroed first). */
+static intomo_status decode_and_analyse(const char *path, const intomo_pipeline_options *o,
+                                        intomo_audio *audio, intomo_pipeline_result *r,
+                                        intomo_error *err) {
+  memset(audio, 0, sizeof *audio);
+  const double started = now_s();
+  intomo_status status = intomo_audio_decode_file_with(path, &o->decode, audio, err);
+  if (status != INTOMO_OK) return failed(r, INTOMO_STEP_DECODE, status);
+  r->decode_s = now_s() - started;
+  status = start_run(audio, o, r, err);
+  return status == INTOMO_OK ? analyse(audio, o, r, err) : status;
 }
 
 intomo_status intomo_pipeline_run_file(const char *path, const intomo_pipeline_options *o,
@@ -382,11 +410,55 @@ intomo_status intomo_pipeline_run_file(const char *path, const intomo_pipeline_o
   memset(r, 0, sizeof *r);
   if (!o) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "pipeline: no options given");
   intomo_audio audio;
-  const double started = now_s();
-  intomo_status status = intomo_audio_decode_file_with(path, &o->decode, &audio, err);
-  if (status != INTOMO_OK) return failed(r, INTOMO_STEP_DECODE, status);
-  r->decode_s = now_s() - started;
-  status = intomo_pipeline_run(&audio, o, r, err);
+  intomo_status status = decode_and_analyse(path, o, &audio, r, err);
+  if (status == INTOMO_OK) status = run_from_contour(&audio, o, r, err);
+  intomo_audio_destroy(&audio);
+  return status;
+}
+
+/* The body's load, run on a thread of its own. */
+typedef struct body_job {
+  intomo_pipeline_options *options;
+  intomo_character *character;
+  intomo_pipeline_step step;
+  intomo_status status;
+  intomo_error err;
+} body_job;
+
+static void *run_body_job(void *arg) {
+  body_job *job = arg;
+  job->status = intomo_pipeline_body_load(job->options, job->character, &job->step, &job->err);
+  return NULL;
+}
+
+intomo_status intomo_pipeline_load_and_run_file(const char *path, intomo_pipeline_options *o,
+                                                intomo_character *character,
+                                                intomo_pipeline_result *r, intomo_error *err) {
+  if (!r) return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "pipeline: no result given");
+  memset(r, 0, sizeof *r);
+  if (!o || !character || !path)
+    return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
+                            "pipeline: no options, character or input given");
+  body_job job = {.options = o, .character = character, .step = INTOMO_STEP_NONE};
+  /* Standard input is read only once the body is there: a body refused
+   * never waits for the input's end. */
+  pthread_t thread;
+  const int threaded =
+      strcmp(path, "-") != 0 && pthread_create(&thread, NULL, run_body_job, &job) == 0;
+  if (!threaded && (run_body_job(&job), job.status != INTOMO_OK)) {
+    if (err) *err = job.err;
+    return failed(r, job.step, job.status);
+  }
+  intomo_audio audio;
+  intomo_status status = decode_and_analyse(path, o, &audio, r, err);
+  if (threaded) pthread_join(thread, NULL);
+  if (job.status != INTOMO_OK) { /* the body's refusal comes first, as without the thread */
+    intomo_audio_destroy(&audio);
+    intomo_pipeline_result_destroy(r);
+    if (err) *err = job.err;
+    return failed(r, job.step, job.status);
+  }
+  if (status == INTOMO_OK) status = run_from_contour(&audio, o, r, err);
   intomo_audio_destroy(&audio);
   return status;
 }

@@ -12,8 +12,10 @@
  *             memory, then written together, all or nothing (output.h)
  *
  * The body that reaches is loaded or built once (intomo_pipeline_body_load)
- * and used for every run: `intomo fit` runs once, `intomo record` once per
- * take. A program linking libintomo turns audio into a clip with
+ * and used for every run: `intomo record` once per take; `intomo fit` runs
+ * once, loading its body while the audio is analysed
+ * (intomo_pipeline_load_and_run_file). A program linking libintomo turns
+ * audio into a clip with
  * intomo_pipeline_body_load and intomo_pipeline_run (docs/example).
  */
 #ifndef INTOMO_PIPELINE_H
@@ -157,6 +159,21 @@ intomo_status intomo_pipeline_run(const intomo_audio *audio,
 intomo_status intomo_pipeline_run_file(const char *path, const intomo_pipeline_options *options,
                                        intomo_pipeline_result *result, intomo_error *err);
 
+/* intomo_pipeline_body_load and intomo_pipeline_run_file in one, for a
+ * run that loads its body itself (`intomo fit`): the body is loaded or
+ * built on a second thread while the file is decoded and analysed (neither
+ * needs it), then the run goes on as intomo_pipeline_run_file. What fails
+ * is said as the two calls one after the other would say it: a body that
+ * cannot be loaded, or a reach it refuses, before anything about the input
+ * (result->failed_step INTOMO_STEP_BODY, _BODY_REACH or _TARGET). Standard
+ * input ("-") is read only once the body is loaded, so that a body refused
+ * never waits for its end; so is every input when no thread can be made.
+ * The caller frees *character (intomo_character_destroy), loaded or not. */
+intomo_status intomo_pipeline_load_and_run_file(const char *path,
+                                                intomo_pipeline_options *options,
+                                                intomo_character *character,
+                                                intomo_pipeline_result *result,
+                                                intomo_error *err);
 /* Frees what result owns and zeroes it. NULL is fine. */
 void intomo_pipeline_result_destroy(intomo_pipeline_result *result);
 
