@@ -1,6 +1,6 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS status decode capture take contour segment trajectory fit pose export plot report
-  character preview pipeline)
+set(INTOMO_UNIT_TESTS status text decode capture take contour segment trajectory fit pose export plot
+  report character preview pipeline)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
   target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)
@@ -9,6 +9,8 @@ foreach(name IN LISTS INTOMO_UNIT_TESTS)
   set_tests_properties(${name} PROPERTIES
     ENVIRONMENT "INTOMO_SOURCE_DIR=${PROJECT_SOURCE_DIR};INTOMO_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endforeach()
+# The private text module's test reads its header in src/.
+target_include_directories(test_text PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # End to end through the command-line tool.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh

@@ -1,6 +1,8 @@
 /* intomo — a growing text buffer and UTF-8 checking for the writers. */
 #include "core/text.h"
 
+#include <float.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,6 +33,149 @@ void intomo_text_append(intomo_text *t, const char *format, ...) {
     t->data = bigger;
     t->capacity = wanted;
   }
+}
+
+void intomo_text_append_bytes(intomo_text *t, const char *s, size_t n) {
+  if (t->failed) return;
+  if (!t->data || t->size + n >= t->capacity) {
+    const size_t wanted = t->capacity * 2 + n + 1024;
+    char *bigger = realloc(t->data, wanted);
+    if (!bigger) {
+      t->failed = 1;
+      return;
+    }
+    t->data = bigger;
+    t->capacity = wanted;
+  }
+  memcpy(t->data + t->size, s, n);
+  t->size += n;
+  t->data[t->size] = '\0';
+}
+
+/* --- numbers ----------------------------------------------------------------
+ *
+ * A double is scaled by a power of ten into the range of the digits wanted
+ * and rounded to an integer, in long double (at least a 64-bit significand,
+ * as x86's): 10^k is exact there for k <= 27, and the one product or
+ * quotient is within half a unit of its 64th bit, so the scaled value is
+ * within 2^-24 of the exact one while it stays below 2^40 (12 digits; more
+ * go to printf). The nearest integer is then the correctly rounded one
+ * unless the exact value may lie within 1e-6 of a half: that, and every case
+ * the range does not hold, goes to snprintf, which is always right. Where
+ * long double is no wider than double, snprintf does it all. */
+
+/* 10^k, k = 0 .. 27, exact. */
+static long double power_of_ten(int k) {
+  long double p = 1.0L;
+  for (int i = 0; i < k; i++) p *= 10.0L;
+  return p;
+}
+
+/* |value| x 10^k (k may be negative) rounded to the nearest integer into
+ * *rounded; 0 when k is out of the exact powers' range, the result above
+ * 2^40, or the scaled value within 1e-6 of a half. */
+static int scaled_round(double value, int k, unsigned long long *rounded) {
+#if LDBL_MANT_DIG < 64
+  (void)value;
+  (void)rounded;
+  return 0;
+#endif
+  if (k > 27 || k < -27) return 0;
+  const long double magnitude = value < 0.0 ? -(long double)value : (long double)value;
+  const long double scaled = k >= 0 ? magnitude * power_of_ten(k) : magnitude / power_of_ten(-k);
+  if (!(scaled < 1099511627776.0L)) return 0; /* 2^40 */
+  const long double whole = floorl(scaled), fraction = scaled - whole;
+  if (fabsl(fraction - 0.5L) < 1e-6L) return 0;
+  *rounded = (unsigned long long)whole + (fraction > 0.5L ? 1u : 0u);
+  return 1;
+}
+
+/* The decimal digits of n (at least `least`, zero-padded) into out; their count. */
+static size_t digits_of(unsigned long long n, size_t least, char *out) {
+  char reversed[24];
+  size_t count = 0;
+  do {
+    reversed[count++] = (char)('0' + n % 10u);
+    n /= 10u;
+  } while (n > 0u);
+  while (count < least) reversed[count++] = '0';
+  for (size_t i = 0; i < count; i++) out[i] = reversed[count - 1 - i];
+  return count;
+}
+
+size_t intomo_format_fixed(double value, int decimals, char *out) {
+  unsigned long long rounded;
+  if (!isfinite(value) || decimals < 0 || decimals > 9 || !(fabs(value) < 1e9) ||
+      !scaled_round(value, decimals, &rounded))
+    return (size_t)snprintf(out, INTOMO_NUMBER_SIZE, "%.*f", decimals, value);
+  size_t n = 0;
+  if (signbit(value)) out[n++] = '-';
+  char digits[24];
+  const size_t count = digits_of(rounded, (size_t)decimals + 1, digits);
+  const size_t whole = count - (size_t)decimals;
+  memcpy(out + n, digits, whole);
+  n += whole;
+  if (decimals > 0) {
+    out[n++] = '.';
+    memcpy(out + n, digits + whole, (size_t)decimals);
+    n += (size_t)decimals;
+  }
+  out[n] = '\0';
+  return n;
+}
+
+size_t intomo_format_general(double value, int precision, char *out) {
+  const double magnitude = fabs(value);
+  if (!isfinite(value) || precision < 1 || precision > 17 || !(magnitude >= 1e-20) ||
+      !(magnitude < 1e20))
+    return (size_t)snprintf(out, INTOMO_NUMBER_SIZE, "%.*g", precision, value);
+  /* the decimal exponent: log10's guess, corrected so that the digits
+   * number exactly `precision` */
+  int exponent = (int)floor(log10(magnitude));
+  unsigned long long rounded = 0, low = 1, high;
+  for (int i = 1; i < precision; i++) low *= 10u;
+  high = low * 10u;
+  int ok = scaled_round(value, precision - 1 - exponent, &rounded);
+  if (ok && rounded < low) ok = scaled_round(value, precision - 1 - --exponent, &rounded);
+  if (ok && rounded > high) ok = scaled_round(value, precision - 1 - ++exponent, &rounded);
+  if (ok && rounded == high) { /* rounded up to the next power of ten */
+    rounded = low;
+    exponent++;
+  }
+  if (!ok || rounded < low || rounded >= high)
+    return (size_t)snprintf(out, INTOMO_NUMBER_SIZE, "%.*g", precision, value);
+  char digits[24];
+  size_t count = digits_of(rounded, 1, digits);
+  while (count > 1 && digits[count - 1] == '0') count--; /* %g drops trailing zeros */
+  size_t n = 0;
+  if (signbit(value)) out[n++] = '-';
+  if (exponent < -4 || exponent >= precision) { /* d.ddde+XX */
+    out[n++] = digits[0];
+    if (count > 1) {
+      out[n++] = '.';
+      memcpy(out + n, digits + 1, count - 1);
+      n += count - 1;
+    }
+    out[n++] = 'e';
+    out[n++] = exponent < 0 ? '-' : '+';
+    n += digits_of((unsigned long long)(exponent < 0 ? -exponent : exponent), 2, out + n);
+  } else if (exponent < 0) { /* 0.000ddd */
+    out[n++] = '0';
+    out[n++] = '.';
+    for (int i = -1; i > exponent; i--) out[n++] = '0';
+    memcpy(out + n, digits, count);
+    n += count;
+  } else { /* ddd.ddd */
+    const size_t whole = (size_t)exponent + 1;
+    for (size_t i = 0; i < whole; i++) out[n++] = i < count ? digits[i] : '0';
+    if (count > whole) {
+      out[n++] = '.';
+      memcpy(out + n, digits + whole, count - whole);
+      n += count - whole;
+    }
+  }
+  out[n] = '\0';
+  return n;
 }
 
 intomo_status intomo_text_finish(intomo_text *t, const char *what, intomo_bytes *out,

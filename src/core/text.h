@@ -26,6 +26,20 @@ void intomo_text_append(intomo_text *text, const char *format, ...)
 #endif
     ;
 
+/* Appends the n bytes at s. */
+void intomo_text_append_bytes(intomo_text *text, const char *s, size_t n);
+
+/* The text snprintf gives for "%.*g" with precision (1 to 17), and for
+ * "%.*f" with decimals (0 to 9), into out (room for INTOMO_NUMBER_SIZE
+ * bytes, NUL-terminated: %.9f of the largest double takes 320); returns its
+ * length. The same characters, made
+ * without printf's multiple-precision arithmetic where the value's
+ * rounding is plain (printf itself decides the rest: near a tie, zero, a
+ * value far from 1, infinities, NaN). */
+enum { INTOMO_NUMBER_SIZE = 330 };
+size_t intomo_format_general(double value, int precision, char *out);
+size_t intomo_format_fixed(double value, int decimals, char *out);
+
 /* Moves the text into *out (owned by the caller), or frees it and returns
  * INTOMO_ERR_NO_MEMORY naming `what` if an append failed. */
 intomo_status intomo_text_finish(intomo_text *text, const char *what, intomo_bytes *out,

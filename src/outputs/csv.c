@@ -8,6 +8,10 @@
 #include "intomo/outputs/clip.h"
 #include "core/text.h"
 
+/* The motion CSV's columns: time_s, audio_time_s, x, y, z, vx, vy, vz,
+ * speed, target_speed. */
+enum { COLUMNS = 10 };
+
 intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
                                        const intomo_contour *contour,
                                        const intomo_fit_report *report, double fps,
@@ -30,10 +34,19 @@ intomo_status intomo_export_csv_memory(const intomo_trajectory *trajectory,
     intomo_trajectory_eval(trajectory, times[i], &at);
     const double *p = at.position_m, *v = at.velocity_m_per_s;
     double speed = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    intomo_text_append(&b, "%.6f,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", times[i],
-                       report->active_start_s + times[i] * report->audio_per_motion_s, p[0],
-                       p[1], p[2], v[0], v[1], v[2], speed,
-                       intomo_fit_target_speed(contour, report, times[i]));
+    /* "%.6f,%.6f,%.9g,...,%.9g\n", a number at a time (intomo_format_*:
+     * printf's text, without its multiple-precision arithmetic) */
+    const double row[COLUMNS] = {times[i],
+                                 report->active_start_s + times[i] * report->audio_per_motion_s,
+                                 p[0], p[1], p[2], v[0], v[1], v[2], speed,
+                                 intomo_fit_target_speed(contour, report, times[i])};
+    char line[COLUMNS * INTOMO_NUMBER_SIZE];
+    size_t n = 0;
+    for (size_t c = 0; c < COLUMNS; c++) {
+      n += c < 2 ? intomo_format_fixed(row[c], 6, line + n) : intomo_format_general(row[c], 9, line + n);
+      line[n++] = c + 1 < COLUMNS ? ',' : '\n';
+    }
+    intomo_text_append_bytes(&b, line, n);
   }
   free(times);
   return intomo_text_finish(&b, "CSV", csv, err);
