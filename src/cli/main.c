@@ -3,6 +3,9 @@
  * make the one stage's output they print. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#if defined(__GLIBC__) || defined(__linux__)
+#include <malloc.h>
+#endif
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
@@ -112,12 +115,11 @@ static int run_fit(cli_options *o) {
                     o->input);
   if (cli_check_clip_output(o) || cli_check_outputs(o)) return 1;
   intomo_character character = {0};
-  if (cli_load_body(o, &character)) return 1;
   /* The page's title is the input's file name, not its path (the page is
    * one to send to someone). */
   o->run.outputs.page_title = strcmp(o->input, "-") == 0 ? "standard input"
                                                          : cli_base_name(o->input);
-  const int rc = cli_fit(o, &o->run, NULL, 0, NULL);
+  const int rc = cli_fit_loading_body(o, &character);
   intomo_character_destroy(&character);
   return rc;
 }
@@ -126,7 +128,23 @@ static int is_any(const char *arg, const char *a, const char *b) {
   return strcmp(arg, a) == 0 || (b && strcmp(arg, b) == 0);
 }
 
+/* One run of intomo lives for well under a second and frees much of what
+ * it made before it makes the next thing (the decoded audio, the body's
+ * surface, the clip's buffers): glibc's malloc is told to keep what is freed
+ * for the next allocation (no trimming, no mmap below 32 MiB) and to serve
+ * the body's loading thread from the same heap, so that pages once touched
+ * are used again rather than fresh ones faulted in (a 10 s voice: 2,200
+ * page faults down to 1,700; docs/performance.md). */
+static void tune_allocator(void) {
+#if defined(__GLIBC__)
+  mallopt(M_ARENA_MAX, 1);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+#endif
+}
+
 int main(int argc, char **argv) {
+  tune_allocator();
   if (argc < 2) {
     cli_options_print_usage(stderr);
     return 1;
