@@ -105,10 +105,6 @@ uint32_t ReadU32(const unsigned char *p) {
          static_cast<uint32_t>(p[2]) << 16 | static_cast<uint32_t>(p[3]) << 24;
 }
 
-void PutU32(std::vector<unsigned char> *out, uint32_t v) {
-  for (int i = 0; i < 4; i++) out->push_back(static_cast<unsigned char>(v >> (8 * i)));
-}
-
 std::string ShortNumber(double value);
 
 // --- the file system, as tinygltf sees it ----------------------------------
@@ -1868,36 +1864,52 @@ intomo_status Serialise(json *doc, std::vector<unsigned char> &bin, intomo_gltf_
   (*doc)["buffers"].push_back(buffer);
 
   std::string text = doc->dump(format == INTOMO_GLTF_TEXT ? 2 : -1);
-  std::vector<unsigned char> out;
+  // The file made in place: its header, the JSON and the BIN chunk copied
+  // once into the one allocation the caller gets.
+  size_t total = text.size() + 1;
   if (format == INTOMO_GLTF_BINARY) {
     while (text.size() % 4) text.push_back(' ');
-    const size_t total = 12 + 8 + text.size() + 8 + bin.size();
+    total = 12 + 8 + text.size() + 8 + bin.size();
     if (total > UINT32_MAX)
       return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT, "glTF: the clip is over 4 GiB");
-    PutU32(&out, kGlbMagic);
-    PutU32(&out, 2);
-    PutU32(&out, static_cast<uint32_t>(total));
-    PutU32(&out, static_cast<uint32_t>(text.size()));
-    PutU32(&out, kChunkJson);
-    out.insert(out.end(), text.begin(), text.end());
-    PutU32(&out, static_cast<uint32_t>(bin.size()));
-    PutU32(&out, kChunkBin);
-    out.insert(out.end(), bin.begin(), bin.end());
   } else {
-    text.push_back('\n');
-    out.assign(text.begin(), text.end());
     bin_out->data = static_cast<unsigned char *>(std::malloc(bin.size() ? bin.size() : 1));
     if (!bin_out->data) return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
     std::memcpy(bin_out->data, bin.data(), bin.size());
     bin_out->size = bin.size();
   }
-  gltf->data = static_cast<unsigned char *>(std::malloc(out.size()));
-  if (!gltf->data) {
+  unsigned char *out = static_cast<unsigned char *>(std::malloc(total));
+  if (!out) {
     intomo_bytes_destroy(bin_out);
     return intomo_error_set(err, INTOMO_ERR_NO_MEMORY, "glTF: out of memory");
   }
-  std::memcpy(gltf->data, out.data(), out.size());
-  gltf->size = out.size();
+  size_t at = 0;
+  const auto put = [&](const void *bytes, size_t n) {
+    if (n) std::memcpy(out + at, bytes, n);
+    at += n;
+  };
+  const auto put_u32 = [&](uint32_t v) {
+    const unsigned char le[4] = {static_cast<unsigned char>(v), static_cast<unsigned char>(v >> 8),
+                                 static_cast<unsigned char>(v >> 16),
+                                 static_cast<unsigned char>(v >> 24)};
+    put(le, 4);
+  };
+  if (format == INTOMO_GLTF_BINARY) {
+    put_u32(kGlbMagic);
+    put_u32(2);
+    put_u32(static_cast<uint32_t>(total));
+    put_u32(static_cast<uint32_t>(text.size()));
+    put_u32(kChunkJson);
+    put(text.data(), text.size());
+    put_u32(static_cast<uint32_t>(bin.size()));
+    put_u32(kChunkBin);
+    put(bin.data(), bin.size());
+  } else {
+    put(text.data(), text.size());
+    put("\n", 1);
+  }
+  gltf->data = out;
+  gltf->size = at;
   return INTOMO_OK;
 }
 
