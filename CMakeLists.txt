@@ -113,6 +113,7 @@ add_library(intomo STATIC
   src/core/text.c
   src/core/stats.c
   src/core/options.c
+  src/core/parallel.c
   src/outputs/plot.c
   src/outputs/fit_json.c
   src/outputs/report.c

@@ -4,13 +4,13 @@
 #include "intomo/pipeline/pipeline.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <time.h>
 
+#include "core/parallel.h"
 #include "intomo/outputs/csv.h"
 #include "intomo/outputs/output.h"
 #include "intomo/outputs/plot.h"
@@ -306,40 +306,77 @@ static intomo_status commit(const intomo_output_set *set, volatile sig_atomic_t 
   return status;
 }
 
-/* Every output, built in memory, then written together. */
+/* The outputs that need nothing of the clip (the CSV, the plot, the
+ * report), made beside it; each status with its bytes, and the error of the
+ * first that failed. */
+typedef struct side_outputs {
+  const intomo_pipeline_options *o;
+  const intomo_pipeline_result *r;
+  intomo_bytes csv, plot, report;
+  intomo_status csv_status, plot_status, report_status;
+  intomo_error err;
+} side_outputs;
+
+static void make_side_outputs(void *arg) {
+  side_outputs *side = arg;
+  const intomo_pipeline_options *o = side->o;
+  const intomo_pipeline_result *r = side->r;
+  const intomo_pipeline_outputs *out = &o->outputs;
+  intomo_error err;
+  if (out->csv_path || out->html_path)
+    side->csv_status = intomo_export_csv_memory(&r->trajectory, &r->contour, &r->report, out->fps,
+                                                &side->csv, &side->err);
+  if (out->plot_path)
+    side->plot_status =
+        intomo_plot_fit_svg(&r->trajectory, &r->contour, &r->report,
+                            o->via_given ? NULL : &r->segmentation, input_name(o), &side->plot,
+                            side->csv_status == INTOMO_OK ? &side->err : &err);
+  if (out->report_path)
+    side->report_status = report_json(o, r, &side->report,
+                                      side->csv_status == INTOMO_OK &&
+                                              side->plot_status == INTOMO_OK
+                                          ? &side->err
+                                          : &err);
+}
+
+/* Every output, built in memory, then written together. The set is filled
+ * in one order, so that the first output that fails is the one named. */
 static intomo_status outputs(const intomo_audio *audio, const intomo_pipeline_options *o,
                              intomo_pipeline_result *r, intomo_error *err) {
   const double started = now_s();
   const intomo_pipeline_outputs *out = &o->outputs;
   const intomo_clip_options clip = clip_options(o);
   intomo_output_set set = {0};
-  intomo_bytes page_glb = {0}, csv = {0}, bytes = {0};
+  intomo_bytes page_glb = {0}, bytes = {0};
+  side_outputs side = {.o = o, .r = r};
+  intomo_parallel_job beside = {0};
+  intomo_parallel_start(&beside, make_side_outputs, &side);
   intomo_pipeline_step step = INTOMO_STEP_CLIP;
   intomo_status status = add_clip(o, r, &clip, &set, &page_glb, err);
+  intomo_parallel_join(&beside);
   /* The motion's CSV: a file, the page's, or both (the page reads the
    * set's copy). */
-  const intomo_bytes *page_csv = &csv;
+  const intomo_bytes *page_csv = &side.csv;
   if (status == INTOMO_OK && (out->csv_path || out->html_path)) {
     step = INTOMO_STEP_CSV;
-    status = intomo_export_csv_memory(&r->trajectory, &r->contour, &r->report, out->fps, &csv, err);
+    status = side.csv_status;
     if (status != INTOMO_OK) {
+      if (err) *err = side.err;
       status = named(err, status, out->csv_path ? out->csv_path : out->html_path);
     } else if (out->csv_path) {
-      status = add_output(&set, out->csv_path, INTOMO_OK, &csv, err);
+      status = add_output(&set, out->csv_path, INTOMO_OK, &side.csv, err);
       page_csv = &set.contents[set.count - 1];
     }
   }
   if (status == INTOMO_OK && out->plot_path) {
     step = INTOMO_STEP_PLOT;
-    status = add_output(&set, out->plot_path,
-                        intomo_plot_fit_svg(&r->trajectory, &r->contour, &r->report,
-                                            o->via_given ? NULL : &r->segmentation, input_name(o),
-                                            &bytes, err),
-                        &bytes, err);
+    if (side.plot_status != INTOMO_OK && err) *err = side.err;
+    status = add_output(&set, out->plot_path, side.plot_status, &side.plot, err);
   }
   if (status == INTOMO_OK && out->report_path) {
     step = INTOMO_STEP_REPORT;
-    status = add_output(&set, out->report_path, report_json(o, r, &bytes, err), &bytes, err);
+    if (side.report_status != INTOMO_OK && err) *err = side.err;
+    status = add_output(&set, out->report_path, side.report_status, &side.report, err);
   }
   if (status == INTOMO_OK && out->html_path) {
     step = INTOMO_STEP_PREVIEW;
@@ -352,7 +389,9 @@ static intomo_status outputs(const intomo_audio *audio, const intomo_pipeline_op
     status = commit(&set, out->committed, err);
   }
   intomo_bytes_destroy(&page_glb);
-  intomo_bytes_destroy(&csv);
+  intomo_bytes_destroy(&side.csv);
+  intomo_bytes_destroy(&side.plot);
+  intomo_bytes_destroy(&side.report);
   intomo_output_set_destroy(&set);
   r->outputs_s = now_s() - started;
   return status == INTOMO_OK ? INTOMO_OK : failed(r, step, status);
@@ -416,7 +455,7 @@ intomo_status intomo_pipeline_run_file(const char *path, const intomo_pipeline_o
   return status;
 }
 
-/* The body's load, run on a thread of its own. */
+/* The body's load, run beside the decoding and the analysis. */
 typedef struct body_job {
   intomo_pipeline_options *options;
   intomo_character *character;
@@ -425,10 +464,9 @@ typedef struct body_job {
   intomo_error err;
 } body_job;
 
-static void *run_body_job(void *arg) {
+static void run_body_job(void *arg) {
   body_job *job = arg;
   job->status = intomo_pipeline_body_load(job->options, job->character, &job->step, &job->err);
-  return NULL;
 }
 
 intomo_status intomo_pipeline_load_and_run_file(const char *path, intomo_pipeline_options *o,
@@ -440,18 +478,21 @@ intomo_status intomo_pipeline_load_and_run_file(const char *path, intomo_pipelin
     return intomo_error_set(err, INTOMO_ERR_INVALID_ARGUMENT,
                             "pipeline: no options, character or input given");
   body_job job = {.options = o, .character = character, .step = INTOMO_STEP_NONE};
+  intomo_parallel_job beside = {0};
   /* Standard input is read only once the body is there: a body refused
    * never waits for the input's end. */
-  pthread_t thread;
-  const int threaded =
-      strcmp(path, "-") != 0 && pthread_create(&thread, NULL, run_body_job, &job) == 0;
-  if (!threaded && (run_body_job(&job), job.status != INTOMO_OK)) {
+  if (strcmp(path, "-") == 0) {
+    run_body_job(&job);
+  } else {
+    intomo_parallel_start(&beside, run_body_job, &job);
+  }
+  if (!beside.thread && job.status != INTOMO_OK) {
     if (err) *err = job.err;
     return failed(r, job.step, job.status);
   }
   intomo_audio audio;
   intomo_status status = decode_and_analyse(path, o, &audio, r, err);
-  if (threaded) pthread_join(thread, NULL);
+  intomo_parallel_join(&beside);
   if (job.status != INTOMO_OK) { /* the body's refusal comes first, as without the thread */
     intomo_audio_destroy(&audio);
     intomo_pipeline_result_destroy(r);
