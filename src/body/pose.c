@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "body/rotation.h"
+#include "core/parallel.h"
 
 static const size_t NONE = INTOMO_NO_JOINT;
 static const double DEG = 3.14159265358979323846 / 180.0;
@@ -1234,44 +1235,99 @@ static double tip_turns(skeleton *s, const pose_plan *plan, const double *time_s
   return most;
 }
 
+/* Keys first .. end - 1 posed on the skeleton s: the posed joints' local
+ * rotations into values[k] (4 count each, as the skeleton leaves them);
+ * stops at the first key out of the arm's reach (refused: that key, else
+ * end). The last key's arm solution and head turn go to last and head_turn. */
+typedef struct key_range {
+  skeleton *s;
+  const pose_plan *plan;
+  const double *time_s, *progress, *hand, *tip_spread;
+  const size_t *posed;
+  size_t n_posed;
+  double **values;
+  size_t first, end, refused;
+  arm_solution last, refusal;
+  double head_turn;
+} key_range;
+
+static void pose_range(void *arg) {
+  key_range *k = arg;
+  k->refused = k->end;
+  for (size_t i = k->first; i < k->end; i++) {
+    arm_solution solution;
+    pose_key(k->s, k->plan, k->time_s[i], k->progress[i], k->hand + 3 * i,
+             k->tip_spread ? k->tip_spread[i] : 0.0, &solution, &k->head_turn);
+    if (solution.out_of_reach) {
+      k->refused = i;
+      k->refusal = solution;
+      return;
+    }
+    k->last = solution;
+    for (size_t j = 0; j < k->n_posed; j++)
+      memcpy(k->values[j] + 4 * i, k->s->local + 4 * k->posed[j], 4 * sizeof(double));
+  }
+}
+
+/* From this many keys on, the second half is posed on a second thread,
+ * with a skeleton of its own: every key starts from the rest pose, so a key
+ * comes out the same whichever skeleton poses it. */
+enum { KEYS_SPLIT_MIN = 64 };
+
 /* Poses every key: the posed joints' local rotations into values[k] (4
  * count each, each key's quaternion on the same side as the one before).
  * The last key's arm solution and head turn go to last and head_turn; a
- * key out of the arm's reach is an error. */
+ * key out of the arm's reach is an error (the first such key). */
 static intomo_status pose_keys(skeleton *s, const pose_plan *plan, const double *time_s,
                                const double *progress, const double *hand,
                                const double *tip_spread, size_t count, const size_t *posed,
                                size_t n_posed, double **values, arm_solution *last,
                                double *head_turn, intomo_error *err) {
   const intomo_character *c = s->c;
-  for (size_t i = 0; i < count; i++) {
-    arm_solution solution;
-    pose_key(s, plan, time_s[i], progress[i], hand + 3 * i, tip_spread ? tip_spread[i] : 0.0,
-             &solution, head_turn);
-    if (solution.out_of_reach) {
-      const intomo_limb *arm = plan->arm;
-      return intomo_error_set(
-          err, INTOMO_ERR_OUT_OF_REACH,
-          solution.out_of_reach > 0
-              ? "at %.3f s of the motion, the path passes %.4g from the shoulder %s, beyond the "
-                "arm's reach of %.4g"
-              : "at %.3f s of the motion, the path passes %.4g from the shoulder %s, nearer than "
-                "the arm can fold (%.4g)",
-          time_s[i], solution.distance_m, c->nodes[arm->upper_arm].name,
-          solution.out_of_reach > 0 ? arm->upper_arm_m + arm->forearm_m
-                                    : fabs(arm->upper_arm_m - arm->forearm_m));
-    }
-    *last = solution;
+  key_range ranges[2];
+  skeleton second;
+  const int split = count >= KEYS_SPLIT_MIN && skeleton_make(&second, c, posed, n_posed);
+  if (!split && count >= KEYS_SPLIT_MIN) skeleton_free(&second);
+  const size_t half = split ? count / 2 : count;
+  for (int r = 0; r < 2; r++)
+    ranges[r] = (key_range){.s = r ? &second : s, .plan = plan, .time_s = time_s,
+                            .progress = progress, .hand = hand, .tip_spread = tip_spread,
+                            .posed = posed, .n_posed = n_posed, .values = values,
+                            .first = r ? half : 0, .end = r ? count : half};
+  intomo_parallel_job beside = {0};
+  if (split) intomo_parallel_start(&beside, pose_range, &ranges[1]);
+  pose_range(&ranges[0]);
+  if (split) {
+    intomo_parallel_join(&beside);
+    skeleton_free(&second);
+  }
+  const key_range *refused = ranges[0].refused < ranges[0].end ? &ranges[0]
+                             : split && ranges[1].refused < ranges[1].end ? &ranges[1]
+                                                                          : NULL;
+  if (refused) {
+    const intomo_limb *arm = plan->arm;
+    const arm_solution *solution = &refused->refusal;
+    return intomo_error_set(
+        err, INTOMO_ERR_OUT_OF_REACH,
+        solution->out_of_reach > 0
+            ? "at %.3f s of the motion, the path passes %.4g from the shoulder %s, beyond the "
+              "arm's reach of %.4g"
+            : "at %.3f s of the motion, the path passes %.4g from the shoulder %s, nearer than "
+              "the arm can fold (%.4g)",
+        time_s[refused->refused], solution->distance_m, c->nodes[arm->upper_arm].name,
+        solution->out_of_reach > 0 ? arm->upper_arm_m + arm->forearm_m
+                                   : fabs(arm->upper_arm_m - arm->forearm_m));
+  }
+  const key_range *final = &ranges[split ? 1 : 0];
+  *last = final->last;
+  *head_turn = final->head_turn;
+  for (size_t i = 1; i < count; i++)
     for (size_t k = 0; k < n_posed; k++) {
       double *q = values[k] + 4 * i;
-      memcpy(q, s->local + 4 * posed[k], 4 * sizeof(double));
-      if (i > 0) {
-        const double *p = q - 4;
-        if (p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3] < 0.0)
-          for (int m = 0; m < 4; m++) q[m] = -q[m];
-      }
+      const double *p = q - 4;
+      if (p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3] < 0.0)
+        for (int m = 0; m < 4; m++) q[m] = -q[m];
     }
-  }
   return INTOMO_OK;
 }
 
