@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/parallel.h"
 #include "core/stats.h"
 
 #ifndef M_PI
@@ -80,6 +81,10 @@ enum { LANES = 8, TAU_BLOCK = 4, OUTPUT_BLOCK = 4 };
 #define INTOMO_VECTOR_LOOPS
 #endif
 
+/* From this many outputs on (about 2 s at 11 kHz), decimate filters the
+ * second half on a second thread. */
+enum { DECIMATE_SPLIT_MIN = 20000 };
+
 static size_t decimation_factor(double rate_hz, double f0_max_hz) {
   const double least_hz = fmax(ANALYSIS_RATE_MIN_HZ, 2.0 * ANALYSIS_HARMONICS * f0_max_hz);
   const double factor = floor(rate_hz / least_hz);
@@ -97,44 +102,27 @@ static double bessel_i0(double x) {
   return sum;
 }
 
-/* samples low-passed (a Kaiser-windowed sinc with the edges above, unit gain
- * at DC, zero phase) and kept at every factor-th sample: output m is the
- * filtered input at sample m * factor. NULL when out of memory. */
+/* The decimation's outputs begin .. end - 1 (decimate). */
+typedef struct decimation {
+  const float *samples, *h;
+  size_t count, factor, half, taps;
+  float *out;
+  size_t begin, end;
+} decimation;
+
 INTOMO_VECTOR_LOOPS
-static float *decimate(const float *samples, size_t count, size_t factor, size_t *out_count) {
-  const double transition = (FILTER_STOP_EDGE - FILTER_PASS_EDGE) / (double)factor;
-  const double cutoff = 0.5 * (FILTER_PASS_EDGE + FILTER_STOP_EDGE) / (double)factor;
-  const double beta = 0.1102 * (FILTER_STOP_DB - 8.7);
-  const double order = (FILTER_STOP_DB - 7.95) / (2.285 * 2.0 * M_PI * transition);
-  const size_t half = (size_t)ceil(0.5 * order);
-  /* 2 half + 1 taps, zero-padded to whole lanes */
-  const size_t taps = (2 * half + 1 + LANES - 1) / LANES * LANES;
-  float *h = calloc(taps, sizeof(float));
-  *out_count = (count + factor - 1) / factor;
-  float *out = malloc(*out_count * sizeof(float));
-  if (!h || !out) {
-    free(h);
-    free(out);
-    return NULL;
-  }
-  double sum = 0.0;
-  for (size_t k = 0; k <= 2 * half; k++) {
-    const double u = (double)k - (double)half;
-    const double x = 2.0 * cutoff * u;
-    const double sinc = u == 0.0 ? 1.0 : sin(M_PI * x) / (M_PI * x);
-    const double r = u / (double)half;
-    const double tap = sinc * bessel_i0(beta * sqrt(fmax(0.0, 1.0 - r * r)));
-    h[k] = (float)tap;
-    sum += tap;
-  }
-  for (size_t k = 0; k <= 2 * half; k++) h[k] = (float)(h[k] / sum);
+static void decimate_range(void *arg) {
+  const decimation *d = arg;
+  const float *samples = d->samples, *h = d->h;
+  const size_t count = d->count, factor = d->factor, half = d->half, taps = d->taps;
+  float *out = d->out;
   /* OUTPUT_BLOCK outputs side by side where all are inside the signal: each
    * output's LANES partial sums are its own chains of adds (the same terms
    * in the same order as alone), which no longer wait on each other. */
-  for (size_t m = 0; m < *out_count;) {
+  for (size_t m = d->begin; m < d->end;) {
     const long long first = (long long)(m * factor) - (long long)half;
     const long long last = first + (long long)((OUTPUT_BLOCK - 1) * factor);
-    if (m + OUTPUT_BLOCK <= *out_count && first >= 0 && (size_t)last + taps <= count) {
+    if (m + OUTPUT_BLOCK <= d->end && first >= 0 && (size_t)last + taps <= count) {
       const float *x0 = samples + first, *x1 = x0 + factor, *x2 = x1 + factor, *x3 = x2 + factor;
       float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f}, l3[LANES] = {0.0f};
       for (size_t k = 0; k < taps; k += LANES)
@@ -171,6 +159,49 @@ static float *decimate(const float *samples, size_t count, size_t factor, size_t
       out[m++] = s;
     }
   }
+}
+
+/* samples low-passed (a Kaiser-windowed sinc with the edges above, unit gain
+ * at DC, zero phase) and kept at every factor-th sample: output m is the
+ * filtered input at sample m * factor. NULL when out of memory. */
+static float *decimate(const float *samples, size_t count, size_t factor, size_t *out_count) {
+  const double transition = (FILTER_STOP_EDGE - FILTER_PASS_EDGE) / (double)factor;
+  const double cutoff = 0.5 * (FILTER_PASS_EDGE + FILTER_STOP_EDGE) / (double)factor;
+  const double beta = 0.1102 * (FILTER_STOP_DB - 8.7);
+  const double order = (FILTER_STOP_DB - 7.95) / (2.285 * 2.0 * M_PI * transition);
+  const size_t half = (size_t)ceil(0.5 * order);
+  /* 2 half + 1 taps, zero-padded to whole lanes */
+  const size_t taps = (2 * half + 1 + LANES - 1) / LANES * LANES;
+  float *h = calloc(taps, sizeof(float));
+  *out_count = (count + factor - 1) / factor;
+  float *out = malloc(*out_count * sizeof(float));
+  if (!h || !out) {
+    free(h);
+    free(out);
+    return NULL;
+  }
+  double sum = 0.0;
+  for (size_t k = 0; k <= 2 * half; k++) {
+    const double u = (double)k - (double)half;
+    const double x = 2.0 * cutoff * u;
+    const double sinc = u == 0.0 ? 1.0 : sin(M_PI * x) / (M_PI * x);
+    const double r = u / (double)half;
+    const double tap = sinc * bessel_i0(beta * sqrt(fmax(0.0, 1.0 - r * r)));
+    h[k] = (float)tap;
+    sum += tap;
+  }
+  for (size_t k = 0; k <= 2 * half; k++) h[k] = (float)(h[k] / sum);
+  /* Each output is the same whoever computes it: a long signal's second
+   * half is filtered on a second thread. */
+  decimation halves[2];
+  const size_t mid = *out_count >= DECIMATE_SPLIT_MIN ? *out_count / 2 : *out_count;
+  for (int i = 0; i < 2; i++)
+    halves[i] = (decimation){samples, h, count, factor, half, taps, out, i ? mid : 0,
+                             i ? *out_count : mid};
+  intomo_parallel_job beside = {0};
+  if (mid < *out_count) intomo_parallel_start(&beside, decimate_range, &halves[1]);
+  decimate_range(&halves[0]);
+  intomo_parallel_join(&beside);
   free(h);
   return out;
 }
@@ -256,10 +287,15 @@ static int yin_create(yin_state *y, double sample_rate_hz, double f0_min_hz, dou
 INTOMO_VECTOR_LOOPS
 static void yin_difference(yin_state *y, const float *samples, size_t count, long long start) {
   const size_t W = y->window;
-  memset(y->b, 0, sizeof(float) * y->fft_size);
-  for (size_t j = 0; j < y->frame_length; j++) {
-    long long i = start + (long long)j;
-    if (i >= 0 && (size_t)i < count) y->b[j] = samples[i];
+  if (start >= 0 && (size_t)start + y->frame_length <= count) {
+    memcpy(y->b, samples + start, sizeof(float) * y->frame_length);
+    memset(y->b + y->frame_length, 0, sizeof(float) * (y->fft_size - y->frame_length));
+  } else {
+    memset(y->b, 0, sizeof(float) * y->fft_size);
+    for (size_t j = 0; j < y->frame_length; j++) {
+      long long i = start + (long long)j;
+      if (i >= 0 && (size_t)i < count) y->b[j] = samples[i];
+    }
   }
   double scale = 1.0;
   if (y->time_domain) {
@@ -812,6 +848,7 @@ typedef struct full_frame {
   float *x;                              /* the frame, zeros outside the signal */
   double *sum, *square;                  /* prefix sums of x and x^2, span + 1 */
   double *square_sum;                    /* prefix sums of square, span + 2 */
+  size_t filled;                         /* entries 0 .. filled - 1 of the three made */
   double own_correlation;                /* sum_{i<W} x_i sum[i + 1] */
 } full_frame;
 
@@ -840,6 +877,28 @@ static int full_frame_create(full_frame *f, size_t window, size_t lag_min, size_
   return 1;
 }
 
+/* The prefix sums sum, square and square_sum made up to index n - 1 (at
+ * most the span's), from where they stand: the frame's are made only as
+ * far as its candidates' lags need them. The same additions in the same
+ * order as all at once. */
+static void full_frame_extend(full_frame *f, size_t n) {
+  if (n > f->span + 1) n = f->span + 1;
+  if (n <= f->filled) return;
+  /* running sums in registers: three chains side by side */
+  const size_t from = f->filled - 1;
+  double sum = f->sum[from], square = f->square[from], square_sum = f->square_sum[from];
+  for (size_t j = from; j + 1 < n; j++) {
+    square_sum += square;
+    f->square_sum[j + 1] = square_sum;
+    sum += f->x[j];
+    square += (double)f->x[j] * f->x[j];
+    f->sum[j + 1] = sum;
+    f->square[j + 1] = square;
+  }
+  if (n == f->span + 1) f->square_sum[f->span + 1] = square_sum + square;
+  f->filled = n;
+}
+
 INTOMO_VECTOR_LOOPS
 static void full_frame_load(full_frame *f, const float *samples, size_t count, long long start) {
   if (start >= 0 && (size_t)start + f->span <= count) {
@@ -850,18 +909,9 @@ static void full_frame_load(full_frame *f, const float *samples, size_t count, l
       f->x[j] = i >= 0 && (size_t)i < count ? samples[i] : 0.0f;
     }
   }
-  /* running sums in registers: three chains side by side */
-  double sum = 0.0, square = 0.0, square_sum = 0.0;
   f->sum[0] = f->square[0] = f->square_sum[0] = 0.0;
-  for (size_t j = 0; j < f->span; j++) {
-    square_sum += square;
-    f->square_sum[j + 1] = square_sum;
-    sum += f->x[j];
-    square += (double)f->x[j] * f->x[j];
-    f->sum[j + 1] = sum;
-    f->square[j + 1] = square;
-  }
-  f->square_sum[f->span + 1] = square_sum + square;
+  f->filled = 1;
+  full_frame_extend(f, f->window + 1);
   double lane[LANES] = {0.0};
   size_t i = 0;
   for (; i + LANES <= f->window; i += LANES)
@@ -930,8 +980,9 @@ static void full_differences3(const full_frame *f, size_t tau, double out[3]) {
  * sum_{j=1..tau} r(j) = sum_{i<W} x_i (S[i+tau+1] - S[i+1]) (S, Q the prefix
  * sums of x and x^2; sum_i x_i S[i+1] is the frame's own, full_frame_load). */
 INTOMO_VECTOR_LOOPS
-static double full_cumulative(const full_frame *f, size_t tau) {
+static double full_cumulative(full_frame *f, size_t tau) {
   const size_t W = f->window;
+  full_frame_extend(f, tau + W + 2);
   const double *Q = f->square, *S = f->sum;
   const double *QQ = f->square_sum;
   double energies = (QQ[tau + W + 1] - QQ[W + 1]) - (QQ[tau + 1] - QQ[1]);
@@ -949,7 +1000,7 @@ static double full_cumulative(const full_frame *f, size_t tau) {
  * from its rounding, downhill at most `steps` lags, within lag_min + 1 ..
  * lag_max - 1 (the full-rate search's range); d' at the dip, and the lag
  * refined by parabolic interpolation of d, as yin_candidates does. */
-static intomo_pitch_candidate full_candidate(const full_frame *f, double rate_hz,
+static intomo_pitch_candidate full_candidate(full_frame *f, double rate_hz,
                                              double lag_estimate, size_t steps, int *at_edge) {
   const long long lo = (long long)f->lag_min + 1, hi = (long long)f->lag_max - 1;
   long long lag = llround(lag_estimate);
@@ -1006,7 +1057,7 @@ static intomo_pitch_candidate full_candidate(const full_frame *f, double rate_hz
  * was the global minimum of d', which in a noisy frame is any of many
  * shallow dips: the least d' over every lag within `half` of lag_centre,
  * read as full_candidate reads a dip. */
-static intomo_pitch_candidate full_scan(const full_frame *f, double rate_hz, double lag_centre,
+static intomo_pitch_candidate full_scan(full_frame *f, double rate_hz, double lag_centre,
                                         size_t half) {
   enum { MOST = 2 * 32 + 3 };
   const long long lo = (long long)f->lag_min + 1, hi = (long long)f->lag_max - 1;
@@ -1118,7 +1169,7 @@ static size_t refine_at_full_rate(pitch_search *p, long long start, size_t deepe
                                   intomo_pitch_candidate *c, size_t k) {
   const size_t q = p->factor;
   const double rate = p->rate_hz;
-  const full_frame *full = &p->full;
+  full_frame *full = &p->full;
   full_frame_load(&p->full, p->samples, p->count, start * (long long)q);
   intomo_pitch_candidate refined[INTOMO_PITCH_MAX_CANDIDATES];
   double proposed[INTOMO_PITCH_MAX_CANDIDATES];
