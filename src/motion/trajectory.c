@@ -94,12 +94,11 @@ static size_t find_segment(const intomo_trajectory *t, double time_s) {
   return lo;
 }
 
-/* The n-th time derivative on a segment at normalised time s. */
-static void segment_derivative(const intomo_knot *k0, const intomo_knot *k1, double s, int n,
-                               double out[3]) {
+/* The n-th time derivative on a segment at normalised time s, from the
+ * basis weights w of intomo_hermite_weights(s, n). */
+static void segment_derivative_weighted(const intomo_knot *k0, const intomo_knot *k1, int n,
+                                        const double w[6], double out[3]) {
   const double h = k1->time_s - k0->time_s;
-  double w[6];
-  intomo_hermite_weights(s, n, w);
   const double scale = n == 0 ? 1.0 : n == 1 ? 1.0 / h : n == 2 ? 1.0 / (h * h) : 1.0 / (h * h * h);
   for (int d = 0; d < 3; d++) {
     out[d] = scale * (w[0] * k0->position_m[d] + w[1] * h * k0->velocity_m_per_s[d] +
@@ -107,6 +106,29 @@ static void segment_derivative(const intomo_knot *k0, const intomo_knot *k1, dou
                       w[3] * h * h * k1->acceleration_m_per_s2[d] +
                       w[4] * h * k1->velocity_m_per_s[d] + w[5] * k1->position_m[d]);
   }
+}
+
+static void segment_derivative(const intomo_knot *k0, const intomo_knot *k1, double s, int n,
+                               double out[3]) {
+  double w[6];
+  intomo_hermite_weights(s, n, w);
+  segment_derivative_weighted(k0, k1, n, w, out);
+}
+
+/* intomo_hermite_weights(s, d, weights[d]) for d = 0 .. 3 at once: the
+ * powers of s made once (s^k by the same chain of products for every d),
+ * the same terms added in the same order. */
+static void hermite_weights_all(double s, double weights[4][6]) {
+  double powers[6];
+  powers[0] = 1.0;
+  for (int k = 1; k <= 5; k++) powers[k] = powers[k - 1] * s;
+  for (int d = 0; d <= 3; d++)
+    for (int b = 0; b < 6; b++) {
+      double sum = 0.0;
+      for (int n = d; n <= 5; n++)
+        sum += HERMITE_COEFFICIENTS[b][n] * FALLING_FACTORIAL[d][n] * powers[n - d];
+      weights[d][b] = sum;
+    }
 }
 
 void intomo_trajectory_eval(const intomo_trajectory *t, double time_s,
@@ -120,10 +142,12 @@ void intomo_trajectory_eval(const intomo_trajectory *t, double time_s,
   const intomo_knot *k0 = &t->knots[i], *k1 = &t->knots[i + 1];
   double s = (time_s - k0->time_s) / (k1->time_s - k0->time_s);
   if (s > 1.0) s = 1.0;
-  segment_derivative(k0, k1, s, 0, out->position_m);
-  segment_derivative(k0, k1, s, 1, out->velocity_m_per_s);
-  segment_derivative(k0, k1, s, 2, out->acceleration_m_per_s2);
-  segment_derivative(k0, k1, s, 3, out->jerk_m_per_s3);
+  double w[4][6];
+  hermite_weights_all(s, w);
+  segment_derivative_weighted(k0, k1, 0, w[0], out->position_m);
+  segment_derivative_weighted(k0, k1, 1, w[1], out->velocity_m_per_s);
+  segment_derivative_weighted(k0, k1, 2, w[2], out->acceleration_m_per_s2);
+  segment_derivative_weighted(k0, k1, 3, w[3], out->jerk_m_per_s3);
 }
 
 double intomo_trajectory_segment_jerk_integral(const intomo_trajectory *t, size_t segment) {
