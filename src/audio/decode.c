@@ -104,16 +104,34 @@ static const char *display_name(const char *name) {
  * count): -20 dB. */
 static const double CANCELLED_MIX_RATIO = 0.01;
 
+/* 1 when none of the n floats is an infinity or NaN: their exponent bits
+ * ORed over lanes, without a branch a sample (the compiler's vector loop). */
+static int all_finite(const float *x, size_t n) {
+  enum { FINITE_LANES = 8 };
+  uint32_t lanes[FINITE_LANES] = {0};
+  size_t i = 0;
+  for (; i + FINITE_LANES <= n; i += FINITE_LANES)
+    for (size_t l = 0; l < FINITE_LANES; l++) {
+      uint32_t bits;
+      memcpy(&bits, x + i + l, sizeof bits);
+      lanes[l] |= (uint32_t)((bits & 0x7f800000u) == 0x7f800000u);
+    }
+  uint32_t bad = 0;
+  for (; i < n; i++) bad |= (uint32_t)!isfinite(x[i]);
+  for (size_t l = 0; l < FINITE_LANES; l++) bad |= lanes[l];
+  return bad == 0;
+}
+
 /* The got frames of block (channels interleaved) into out: the channels'
  * average, or one channel (channel >= 0); energy as read_frames says. The
  * index of the first frame holding a NaN or infinite sample, else -1. */
 static sf_count_t mix_block(const float *block, sf_count_t got, int channels, int channel,
                             double *energy, float *out) {
-  if (channels == 1) { /* the common case: a copy, each sample checked */
-    for (sf_count_t f = 0; f < got; f++) {
+  if (channels == 1) { /* the common case: a copy, then a check of the whole block */
+    memcpy(out, block, sizeof(float) * (size_t)got);
+    if (all_finite(block, (size_t)got)) return -1;
+    for (sf_count_t f = 0; f < got; f++)
       if (!isfinite(block[f])) return f;
-      out[f] = block[f];
-    }
     return -1;
   }
   for (sf_count_t f = 0; f < got; f++) {
