@@ -298,7 +298,7 @@ if [[ ${CALLGRIND:-1} != 0 ]] && have valgrind && have callgrind_annotate; then
 fi
 
 # --- done-when ------------------------------------------------------------------------------
-echo "### Done-when (issues 8 and 14)"
+echo "### Done-when (issues 8, 14 and 22)"
 echo
 echo "| target | measured | result |"
 echo "|---|---|---|"
@@ -308,6 +308,7 @@ if [[ -n $r ]]; then
   pr=$(awk -F'\t' '$1 == "voice10s" && $2 == "aubiopitch" { print $4 }' "$out/ratios.tsv")
   cr=$(awk -F'\t' '$1 == "voice10s" && $2 == "aubiopitch" { print $5 }' "$out/ratios.tsv")
   echo "| \`intomo fit\` on the 10 s voice ≤ 0.30 × \`aubiopitch -p yinfast\` (median ratio ≤ 0.30; issue 14) | ratio $r (run-pair $pr, CPU $cr) | $(verdict "$(awk -v r="$r" 'BEGIN { print r <= 0.30 }')") |"
+  echo "| the same ≤ 0.20 × (median of the paired runs' ratios ≤ 0.20; issue 22) | run-pair $pr (ratio $r, CPU $cr) | $(verdict "$(awk -v r="$pr" 'BEGIN { print r <= 0.20 }')") |"
 fi
 if [[ -n ${take3:-} ]]; then
   echo "| 3 s take: audio in memory → clip on disk ≤ 50 ms (issue 14) | $take3 ms | $(verdict "$(awk -v t="$take3" 'BEGIN { print t <= 50 }')") |"
