@@ -8,6 +8,19 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Room for at least n more bytes and a NUL; 0 (failed set) when out of memory. */
+static int text_grow(intomo_text *t, size_t n) {
+  const size_t wanted = t->capacity * 2 + n + 1024;
+  char *bigger = realloc(t->data, wanted);
+  if (!bigger) {
+    t->failed = 1;
+    return 0;
+  }
+  t->data = bigger;
+  t->capacity = wanted;
+  return 1;
+}
+
 void intomo_text_append(intomo_text *t, const char *format, ...) {
   if (t->failed) return;
   for (;;) {
@@ -24,29 +37,13 @@ void intomo_text_append(intomo_text *t, const char *format, ...) {
       t->size += (size_t)n;
       return;
     }
-    size_t wanted = t->capacity * 2 + (size_t)n + 1024;
-    char *bigger = realloc(t->data, wanted);
-    if (!bigger) {
-      t->failed = 1;
-      return;
-    }
-    t->data = bigger;
-    t->capacity = wanted;
+    if (!text_grow(t, (size_t)n)) return;
   }
 }
 
 void intomo_text_append_bytes(intomo_text *t, const char *s, size_t n) {
   if (t->failed) return;
-  if (!t->data || t->size + n >= t->capacity) {
-    const size_t wanted = t->capacity * 2 + n + 1024;
-    char *bigger = realloc(t->data, wanted);
-    if (!bigger) {
-      t->failed = 1;
-      return;
-    }
-    t->data = bigger;
-    t->capacity = wanted;
-  }
+  if ((!t->data || t->size + n >= t->capacity) && !text_grow(t, n)) return;
   memcpy(t->data + t->size, s, n);
   t->size += n;
   t->data[t->size] = '\0';
