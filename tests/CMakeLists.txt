@@ -12,13 +12,27 @@ endforeach()
 # The private text module's test reads its header in src/.
 target_include_directories(test_text PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
+# intomo_cli_test(NAME SCRIPT [SERIAL] [TIMEOUT SECONDS] [BEFORE ARG...] [AFTER ARG...]):
+# the test `bash tests/SCRIPT INTOMO [BEFORE...] SOURCE_DIR BUILD_DIR [AFTER...]`,
+# INTOMO the CLI built here; SERIAL: alone on the machine (the browser and
+# Blender tests, which time themselves out under load otherwise).
+function(intomo_cli_test name script)
+  cmake_parse_arguments(T "SERIAL" "TIMEOUT" "BEFORE;AFTER" ${ARGN})
+  add_test(NAME ${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script}
+    $<TARGET_FILE:intomo_cli> ${T_BEFORE} ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} ${T_AFTER})
+  if(T_TIMEOUT)
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT})
+  endif()
+  if(T_SERIAL)
+    set_tests_properties(${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+endfunction()
+
 # End to end through the command-line tool.
-add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+intomo_cli_test(cli cli_test.sh)
 
 # Khronos glTF-Validator over clips the CLI writes (node, tests/node).
-add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf_validator_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+intomo_cli_test(gltf_validator gltf_validator_test.sh)
 
 # A known chain of quintic segments (synth-voice chain), voiced by synth-voice
 # --f0-in, fitted by the CLI.
@@ -27,23 +41,18 @@ add_test(NAME chain_audio COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/chain_audio_t
 set_tests_properties(chain_audio PROPERTIES TIMEOUT 120)
 
 # Clips played in three.js GLTFLoader inside headless Chromium (tests/node).
-add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR} --require-rig)
-set_tests_properties(viewer PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+intomo_cli_test(viewer viewer_test.sh SERIAL TIMEOUT 600 AFTER --require-rig)
 
 # The preview page (--html) opened from file:// in headless Chromium and
 # checked through its scripting API against the CSV (tests/node/preview_test.mjs),
 # on the built-in figure and two characters; a 3 s take's page under 2 MB.
-add_test(NAME preview_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/preview_test.sh
-  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:synth_voice> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(preview_browser PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+intomo_cli_test(preview_browser preview_test.sh
+  SERIAL TIMEOUT 600 BEFORE $<TARGET_FILE:synth_voice>)
 
 # Clips imported into Blender 3.4 (headless, the bundled glTF importer): the
 # hand at every key against the CSV, for each test character and the seated
 # figure (tests/blender_check.py).
-add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(blender PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE)
+intomo_cli_test(blender blender_test.sh SERIAL TIMEOUT 1200)
 
 # The Blender add-on (blender/intomo_blender, docs/blender.md): the zip from
 # `make blender-addon` installed and enabled in headless Blender 3.4, the
@@ -51,24 +60,18 @@ set_tests_properties(blender PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE)
 # exported armature, its bones against Blender's importer playing intomo's
 # clip, and a stand-in intomo that keys every joint), Fit Again, and every
 # refusal leaving the scene as it was (tests/blender_addon_check.py).
-add_test(NAME blender_addon COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender_addon_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(blender_addon PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE)
+intomo_cli_test(blender_addon blender_addon_test.sh SERIAL TIMEOUT 1200)
 
 # A user's character: the test characters and variants of them (naming
 # conventions, IK helpers, scaled armatures, no hand, the left arm) posed by
 # `intomo fit --character`, checked by the validator and in three.js.
-add_test(NAME character_viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/character_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(character_viewer PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE)
+intomo_cli_test(character_viewer character_test.sh SERIAL TIMEOUT 1200)
 
 # The acceptance checks of issue 20 (docs/reach-checks.md): every test
 # character, its variants and the built-in figure, fitted by the CLI and
 # played in three.js (node) with the reach alone: clearance from the body,
 # elbow, hand direction, wrist, the other arm, the head, the start, smoothness.
-add_test(NAME reach_checks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reach_checks_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(reach_checks PROPERTIES TIMEOUT 1800)
+intomo_cli_test(reach_checks reach_checks_test.sh TIMEOUT 1800)
 # The reach checks judged on clips made without intomo: reference reaches
 # pass, deliberately bad ones fail the check they break.
 add_test(NAME reach_checks_selftest COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reach_checks_selftest.sh
@@ -78,9 +81,7 @@ set_tests_properties(reach_checks_selftest PROPERTIES TIMEOUT 600)
 # intomo record through ALSA's file plugin (capture devices made of raw
 # audio in a temporary HOME): the kept take, its fit, Ctrl-C, and the
 # interactive loop driven in tmux.
-add_test(NAME record COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/record_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(record PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+intomo_cli_test(record record_test.sh SERIAL TIMEOUT 600)
 
 # The stages stay in order: no include or call climbs to a later stage, and no
 # calls go round in a circle (tests/layers_check.py, on the built objects).
@@ -91,8 +92,7 @@ add_test(NAME layers COMMAND /usr/bin/env python3 ${CMAKE_CURRENT_SOURCE_DIR}/la
 
 # The README's and docs' commands run as shown; docs/cli.md quotes --help and
 # the man page's OPTIONS are what the option table makes.
-add_test(NAME readme COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+intomo_cli_test(readme readme_test.sh)
 
 # `cmake --install` into a temporary prefix; docs/example built against it
 # with find_package(intomo) and with pkg-config, and run on a sample.
@@ -103,20 +103,15 @@ set_tests_properties(install PROPERTIES TIMEOUT 180)
 # The bad-input suite: broken and extreme files and options are refused cleanly.
 add_executable(make_bad_inputs make_bad_inputs.c)
 target_link_libraries(make_bad_inputs PRIVATE intomo_warnings m)
-add_test(NAME bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.sh
-  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:make_bad_inputs> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+intomo_cli_test(bad_input bad_input_test.sh BEFORE $<TARGET_FILE:make_bad_inputs>)
 # Bad character files (fit --character): refused cleanly, nothing written.
-add_test(NAME bad_character COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_character_test.sh
-  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:make_bad_inputs> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+intomo_cli_test(bad_character bad_character_test.sh BEFORE $<TARGET_FILE:make_bad_inputs>)
 
 # Hostile characters and odd outputs (issue 25): refused in one line or
 # written right, as the user running the tests and (under root) as nobody.
-add_test(NAME hostile_character COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile_character_test.sh
-  $<TARGET_FILE:intomo_cli> $<TARGET_FILE:make_bad_inputs> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(hostile_character PROPERTIES TIMEOUT 600)
-add_test(NAME hostile_output COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hostile_output_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(hostile_output PROPERTIES TIMEOUT 600)
+intomo_cli_test(hostile_character hostile_character_test.sh
+  TIMEOUT 600 BEFORE $<TARGET_FILE:make_bad_inputs>)
+intomo_cli_test(hostile_output hostile_output_test.sh TIMEOUT 600)
 
 # Inputs that once broke the library (fuzz/crashes/NAME, kept by fuzz/run.sh)
 # replayed through their libFuzzer harness without libFuzzer; the decode
@@ -163,9 +158,7 @@ set_tests_properties(regression_voices PROPERTIES TIMEOUT 120)
 
 # Real recorded voices from Debian packages (scripts/install-voices): intomo's
 # F0 against Praat and the hand speed against Praat's pitch (bench/realvoices).
-add_test(NAME real_voices COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/real_voices_test.sh
-  $<TARGET_FILE:intomo_cli> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(real_voices PROPERTIES TIMEOUT 600)
+intomo_cli_test(real_voices real_voices_test.sh TIMEOUT 600)
 
 # A new machine gets what the tests use (scripts/install-deps --list check,
 # simulated on an empty package database). In the plain build every test runs

@@ -143,11 +143,9 @@ static void test_k_modes(void) {
   make_contour(feature, N, &c);
   intomo_fit_endpoints e;
   intomo_fit_endpoints_default(&e);
-  intomo_fit_options o = {0};
+  intomo_fit_options o = {.k_mode = INTOMO_K_FIXED, .k_value = 0.2};
   intomo_trajectory t;
   intomo_fit_report r;
-  o.k_mode = INTOMO_K_FIXED;
-  o.k_value = 0.2;
   CHECK_STATUS(intomo_fit(&c, &e, NULL, 0, &o, &t, &r, NULL), INTOMO_OK);
   CHECK_NEAR(r.k_m_per_s, 0.2, 0.0);
   intomo_fit_report_destroy(&r);
