@@ -8,6 +8,7 @@
 #include <math.h>
 #include <poll.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -285,7 +286,8 @@ static int same_target(const output_target *a, const output_target *b) {
  * descriptor, or -1 with errno set. */
 static int create_hidden(int dir_fd, const char *name, char out[NAME_MAX + 1]) {
   static const char letters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
-  static unsigned long counter = 0;
+  /* atomic: two threads of one program may write their sets at once */
+  static atomic_ulong counter = 0;
   size_t keep = strlen(name);
   const size_t room = NAME_MAX - (sizeof ".." - 1) - (sizeof "intomo-XXXXXX" - 1);
   if (keep > room) {
@@ -294,8 +296,9 @@ static int create_hidden(int dir_fd, const char *name, char out[NAME_MAX + 1]) {
   }
   struct timespec now;
   clock_gettime(CLOCK_REALTIME, &now);
+  const unsigned long serial = atomic_fetch_add(&counter, 1);
   unsigned long state = (unsigned long)now.tv_nsec ^ ((unsigned long)now.tv_sec << 20) ^
-                        ((unsigned long)getpid() << 8) ^ (counter++ * 2654435761ul);
+                        ((unsigned long)getpid() << 8) ^ (serial * 2654435761ul);
   for (int attempt = 0; attempt < 1000; attempt++) {
     char suffix[7];
     for (int k = 0; k < 6; k++) {
