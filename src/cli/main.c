@@ -3,7 +3,7 @@
  * make the one stage's output they print. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
-#if defined(__GLIBC__) || defined(__linux__)
+#if defined(__GLIBC__) /* errno.h, above, says */
 #include <malloc.h>
 #endif
 #include <signal.h>

@@ -19,8 +19,6 @@ static void *run_job(void *arg) {
 }
 
 void intomo_parallel_start(intomo_parallel_job *job, void (*run)(void *arg), void *arg) {
-  job->run = run;
-  job->arg = arg;
   job->thread = NULL;
   parallel_thread *t = malloc(sizeof *t);
   if (t) {

@@ -11,8 +11,6 @@ extern "C" {
 #endif
 
 typedef struct intomo_parallel_job {
-  void (*run)(void *arg);
-  void *arg;
   void *thread; /* the thread's handle; NULL when the job already ran */
 } intomo_parallel_job;
 

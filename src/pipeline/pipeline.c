@@ -307,14 +307,17 @@ static intomo_status commit(const intomo_output_set *set, volatile sig_atomic_t 
 }
 
 /* The outputs that need nothing of the clip (the CSV, the plot, the
- * report), made beside it; each status with its bytes, and the error of the
- * first that failed. */
+ * report), made beside it: each one's bytes, status and error. */
+typedef struct side_output {
+  intomo_bytes bytes;
+  intomo_status status;
+  intomo_error err;
+} side_output;
+
 typedef struct side_outputs {
   const intomo_pipeline_options *o;
   const intomo_pipeline_result *r;
-  intomo_bytes csv, plot, report;
-  intomo_status csv_status, plot_status, report_status;
-  intomo_error err;
+  side_output csv, plot, report;
 } side_outputs;
 
 static void make_side_outputs(void *arg) {
@@ -322,21 +325,23 @@ static void make_side_outputs(void *arg) {
   const intomo_pipeline_options *o = side->o;
   const intomo_pipeline_result *r = side->r;
   const intomo_pipeline_outputs *out = &o->outputs;
-  intomo_error err;
   if (out->csv_path || out->html_path)
-    side->csv_status = intomo_export_csv_memory(&r->trajectory, &r->contour, &r->report, out->fps,
-                                                &side->csv, &side->err);
+    side->csv.status = intomo_export_csv_memory(&r->trajectory, &r->contour, &r->report, out->fps,
+                                                &side->csv.bytes, &side->csv.err);
   if (out->plot_path)
-    side->plot_status =
-        intomo_plot_fit_svg(&r->trajectory, &r->contour, &r->report,
-                            o->via_given ? NULL : &r->segmentation, input_name(o), &side->plot,
-                            side->csv_status == INTOMO_OK ? &side->err : &err);
+    side->plot.status = intomo_plot_fit_svg(&r->trajectory, &r->contour, &r->report,
+                                            o->via_given ? NULL : &r->segmentation, input_name(o),
+                                            &side->plot.bytes, &side->plot.err);
   if (out->report_path)
-    side->report_status = report_json(o, r, &side->report,
-                                      side->csv_status == INTOMO_OK &&
-                                              side->plot_status == INTOMO_OK
-                                          ? &side->err
-                                          : &err);
+    side->report.status = report_json(o, r, &side->report.bytes, &side->report.err);
+}
+
+/* A side output added to the set under path (add_output), its own error
+ * said when it failed. */
+static intomo_status add_side_output(intomo_output_set *set, const char *path, side_output *made,
+                                     intomo_error *err) {
+  if (made->status != INTOMO_OK && err) *err = made->err;
+  return add_output(set, path, made->status, &made->bytes, err);
 }
 
 /* Every output, built in memory, then written together. The set is filled
@@ -356,27 +361,24 @@ static intomo_status outputs(const intomo_audio *audio, const intomo_pipeline_op
   intomo_parallel_join(&beside);
   /* The motion's CSV: a file, the page's, or both (the page reads the
    * set's copy). */
-  const intomo_bytes *page_csv = &side.csv;
+  const intomo_bytes *page_csv = &side.csv.bytes;
   if (status == INTOMO_OK && (out->csv_path || out->html_path)) {
     step = INTOMO_STEP_CSV;
-    status = side.csv_status;
-    if (status != INTOMO_OK) {
-      if (err) *err = side.err;
-      status = named(err, status, out->csv_path ? out->csv_path : out->html_path);
-    } else if (out->csv_path) {
-      status = add_output(&set, out->csv_path, INTOMO_OK, &side.csv, err);
-      page_csv = &set.contents[set.count - 1];
+    if (out->csv_path) {
+      status = add_side_output(&set, out->csv_path, &side.csv, err);
+      if (status == INTOMO_OK) page_csv = &set.contents[set.count - 1];
+    } else if ((status = side.csv.status) != INTOMO_OK) {
+      if (err) *err = side.csv.err;
+      status = named(err, status, out->html_path);
     }
   }
   if (status == INTOMO_OK && out->plot_path) {
     step = INTOMO_STEP_PLOT;
-    if (side.plot_status != INTOMO_OK && err) *err = side.err;
-    status = add_output(&set, out->plot_path, side.plot_status, &side.plot, err);
+    status = add_side_output(&set, out->plot_path, &side.plot, err);
   }
   if (status == INTOMO_OK && out->report_path) {
     step = INTOMO_STEP_REPORT;
-    if (side.report_status != INTOMO_OK && err) *err = side.err;
-    status = add_output(&set, out->report_path, side.report_status, &side.report, err);
+    status = add_side_output(&set, out->report_path, &side.report, err);
   }
   if (status == INTOMO_OK && out->html_path) {
     step = INTOMO_STEP_PREVIEW;
@@ -389,9 +391,9 @@ static intomo_status outputs(const intomo_audio *audio, const intomo_pipeline_op
     status = commit(&set, out->committed, err);
   }
   intomo_bytes_destroy(&page_glb);
-  intomo_bytes_destroy(&side.csv);
-  intomo_bytes_destroy(&side.plot);
-  intomo_bytes_destroy(&side.report);
+  intomo_bytes_destroy(&side.csv.bytes);
+  intomo_bytes_destroy(&side.plot.bytes);
+  intomo_bytes_destroy(&side.report.bytes);
   intomo_output_set_destroy(&set);
   r->outputs_s = now_s() - started;
   return status == INTOMO_OK ? INTOMO_OK : failed(r, step, status);
