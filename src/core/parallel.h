@@ -15,10 +15,12 @@ typedef struct intomo_parallel_job {
 } intomo_parallel_job;
 
 /* Starts run(arg) on a new thread; when no thread can be made, runs it
- * here, before returning. Either way, intomo_parallel_join must follow. */
+ * here, before returning. Either way, intomo_parallel_join must follow.
+ * run must not depend on which thread runs it. */
 void intomo_parallel_start(intomo_parallel_job *job, void (*run)(void *arg), void *arg);
 
-/* Waits until the job has run. */
+/* Waits until the job has run; a job whose thread has not begun yet is
+ * taken back and run here. */
 void intomo_parallel_join(intomo_parallel_job *job);
 
 #ifdef __cplusplus

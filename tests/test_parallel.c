@@ -1,0 +1,73 @@
+/* Tests for src/core/parallel.c: every job runs exactly once, whether its
+ * thread runs it or the caller takes it back at the join; when every record
+ * is in use, a job runs in turn, before intomo_parallel_start returns. */
+#include <pthread.h>
+#include <sched.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+
+#include "check.h"
+#include "core/parallel.h"
+
+typedef struct counted {
+  atomic_int runs;
+  pthread_t ran_on;
+  atomic_int *release; /* when not NULL, the job waits until it is set,
+                          unless the caller runs it */
+} counted;
+
+static pthread_t caller;
+
+static void count(void *arg) {
+  counted *c = arg;
+  if (c->release && !pthread_equal(pthread_self(), caller))
+    while (!atomic_load(c->release)) sched_yield();
+  c->ran_on = pthread_self();
+  atomic_fetch_add(&c->runs, 1);
+}
+
+enum { JOBS = 500, HELD = 64 };
+
+int main(void) {
+  caller = pthread_self();
+  /* more jobs held at once than there are records (first, while every
+   * record is free): those beyond run in turn, before start returns; all
+   * run once */
+  atomic_int release = 0;
+  counted held[HELD];
+  intomo_parallel_job jobs[HELD];
+  size_t in_turn = 0;
+  for (size_t i = 0; i < HELD; i++) {
+    atomic_init(&held[i].runs, 0);
+    held[i].release = &release;
+    intomo_parallel_start(&jobs[i], count, &held[i]);
+    if (jobs[i].thread == NULL) {
+      in_turn++;
+      CHECK(atomic_load(&held[i].runs) == 1 && pthread_equal(held[i].ran_on, pthread_self()));
+    }
+  }
+  atomic_store(&release, 1);
+  for (size_t i = 0; i < HELD; i++) intomo_parallel_join(&jobs[i]);
+  size_t once = 0;
+  for (size_t i = 0; i < HELD; i++) once += atomic_load(&held[i].runs) == 1;
+  CHECK(once == HELD);
+  printf("parallel: %zu of %d jobs held at once ran in turn\n", in_turn, HELD);
+  CHECK(in_turn > 0 && in_turn < HELD);
+  /* started and joined at once, many times: each runs once, here or on
+   * its thread */
+  counted *c = calloc(JOBS, sizeof *c);
+  CHECK(c != NULL);
+  if (!c) return check_summary("parallel");
+  size_t here = 0, wrong = 0;
+  for (size_t i = 0; i < JOBS; i++) {
+    intomo_parallel_job job = {0};
+    intomo_parallel_start(&job, count, &c[i]);
+    intomo_parallel_join(&job);
+    if (atomic_load(&c[i].runs) != 1) wrong++;
+    if (pthread_equal(c[i].ran_on, pthread_self())) here++;
+  }
+  CHECK(wrong == 0);
+  printf("parallel: %zu of %d jobs joined at once ran on the caller\n", here, JOBS);
+  free(c);
+  return check_summary("parallel");
+}
