@@ -1,5 +1,5 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS status text parallel decode capture take contour segment trajectory fit pose export plot
+set(INTOMO_UNIT_TESTS status text parallel decode capture take pitch contour segment trajectory fit pose export plot
   report character preview pipeline)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
@@ -11,6 +11,7 @@ foreach(name IN LISTS INTOMO_UNIT_TESTS)
 endforeach()
 # The private modules' tests read their headers in src/.
 target_include_directories(test_text PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(test_pitch PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(test_parallel PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # intomo_cli_test(NAME SCRIPT [SERIAL] [TIMEOUT SECONDS] [BEFORE ARG...] [AFTER ARG...]):

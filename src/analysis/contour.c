@@ -699,7 +699,7 @@ intomo_status intomo_contour_analyse(const intomo_audio *audio,
                             "%s: no voiced sound found: the audio lasts only %.0f ms", name,
                             duration_s * 1000.0);
   intomo_pitch_settings settings = {o.hop_s, o.f0_min_hz, o.f0_max_hz, o.yin_threshold,
-                                    SILENCE_BELOW_PEAK_DB, SILENCE_ABSOLUTE_DB};
+                                    SILENCE_BELOW_PEAK_DB, SILENCE_ABSOLUTE_DB, 0};
   intomo_pitch_track track;
   status = intomo_pitch_run(audio->samples, audio->frame_count, audio->sample_rate_hz, &settings,
                             frame_count, &track, err);

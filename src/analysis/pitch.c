@@ -3,6 +3,7 @@
 
 #include <kiss_fftr.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -1129,18 +1130,10 @@ static void search_destroy(pitch_search *p) {
   memset(p, 0, sizeof *p);
 }
 
-/* 0 when out of memory (then nothing is left to free). */
-static int search_create(pitch_search *p, const float *samples, size_t count, double rate,
-                         const intomo_pitch_settings *s) {
-  memset(p, 0, sizeof *p);
-  p->samples = samples;
-  p->count = count;
-  p->rate_hz = rate;
-  p->factor = decimation_factor(rate, s->f0_max_hz);
-  p->search_rate_hz = rate / (double)p->factor;
-  p->search_count = count;
-  p->decimated = p->factor > 1 ? decimate(samples, count, p->factor, &p->search_count) : NULL;
-  p->search = p->factor > 1 ? p->decimated : samples;
+/* p's own YIN state and full-rate frame, for p's signal and rates (the
+ * scratch of one frame's search); 0 when out of memory. */
+static int search_scratch_create(pitch_search *p, const intomo_pitch_settings *s) {
+  const double rate = p->rate_hz;
   /* The lags are searched a little beyond the ceiling, so that a dip just
    * above it is seen where it is (and then left out) rather than read at
    * the range's edge. */
@@ -1153,8 +1146,38 @@ static int search_create(pitch_search *p, const float *samples, size_t count, do
   p->have_full =
       p->factor > 1 ? full_frame_create(&p->full, full_lag_max, full_lag_min, full_lag_max) : 0;
   p->level_half = (size_t)ceil(fmax(s->hop_s, 0.5 * (double)full_lag_max / rate) * rate);
-  if (!p->have_yin || (p->factor > 1 && (!p->decimated || !p->have_full))) {
+  return p->have_yin && (p->factor == 1 || p->have_full);
+}
+
+/* 0 when out of memory (then nothing is left to free). */
+static int search_create(pitch_search *p, const float *samples, size_t count, double rate,
+                         const intomo_pitch_settings *s) {
+  memset(p, 0, sizeof *p);
+  p->samples = samples;
+  p->count = count;
+  p->rate_hz = rate;
+  p->factor = decimation_factor(rate, s->f0_max_hz);
+  p->search_rate_hz = rate / (double)p->factor;
+  p->search_count = count;
+  p->decimated = p->factor > 1 ? decimate(samples, count, p->factor, &p->search_count) : NULL;
+  p->search = p->factor > 1 ? p->decimated : samples;
+  if (!search_scratch_create(p, s) || (p->factor > 1 && !p->decimated)) {
     search_destroy(p);
+    return 0;
+  }
+  return 1;
+}
+
+/* A search of p's signal with scratch of its own, for a second thread; 0
+ * when out of memory (then nothing is left to free). */
+static int search_copy(pitch_search *copy, const pitch_search *p,
+                       const intomo_pitch_settings *s) {
+  *copy = *p;
+  copy->decimated = NULL; /* p's */
+  memset(&copy->yin, 0, sizeof copy->yin);
+  memset(&copy->full, 0, sizeof copy->full);
+  if (!search_scratch_create(copy, s)) {
+    search_destroy(copy);
     return 0;
   }
   return 1;
@@ -1234,27 +1257,137 @@ static double frame_level_db(const pitch_search *p, const intomo_pitch_settings 
   return db < LEVEL_FLOOR_DB ? LEVEL_FLOOR_DB : db;
 }
 
-/* Every frame's candidates and level into t; returns the loudest level.
- * The products x_j x_{j+tau} of lag tau span W + tau samples from the frame
- * start: the frame is placed so that this span is centred on the frame time
- * for the lag of the previous frame's best candidate (the longest lag when
- * that was aperiodic), so F0 is not read early on a rise or late on a fall. */
+/* Where frame i's search starts, in samples of the searched signal, when
+ * placed for lag_guess. The products x_j x_{j+tau} of lag tau span W + tau
+ * samples from the frame start: the frame is placed so that this span is
+ * centred on the frame time for the lag of the previous frame's best
+ * candidate (the longest lag when that was aperiodic), so F0 is not read
+ * early on a rise or late on a fall. */
+static long long frame_start(const pitch_search *p, const intomo_pitch_settings *s, size_t i,
+                             double lag_guess) {
+  const long long centre_search = llround((double)i * s->hop_s * p->search_rate_hz);
+  return centre_search - llround(0.5 * ((double)p->yin.window + lag_guess));
+}
+
+/* Frame i's candidates into t, its search starting at `start`; returns the
+ * lag the next frame is placed for. */
+static double search_frame(pitch_search *p, const intomo_pitch_settings *s,
+                           intomo_pitch_track *t, size_t i, long long start) {
+  intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
+  const size_t k = frame_candidates(p, s, start, c);
+  t->candidate_count[i] = (unsigned char)k;
+  return next_lag_guess(p->search_rate_hz, (double)p->yin.lag_max, s, c, k);
+}
+
+/* A frame's candidates depend on the frames before it only through where
+ * it starts, which the previous frame's best lag sets (rounded to a
+ * sample; the longest lag after an aperiodic frame). So the frames are cut
+ * into pieces, each searched in turn from its first frame placed as if the
+ * frame before it were aperiodic, the pieces taken by this thread and a
+ * second one as each is free. Then, piece by piece in order, the frames
+ * whose start differs from where the search in turn puts them are searched
+ * again, until the two starts agree: from there on the piece's frames are
+ * what the search in turn makes. Each piece begins after the quietest frame
+ * around its place (a pause, most likely aperiodic, where nothing needs
+ * searching again). */
+enum { PIECE_FRAMES = 100, PIECES_MAX = 16 };
+
+typedef struct frame_pieces {
+  const intomo_pitch_settings *settings;
+  intomo_pitch_track *track;
+  size_t count;                  /* pieces */
+  size_t first[PIECES_MAX + 1];  /* piece k: frames first[k] .. first[k + 1] - 1 */
+  double last_guess[PIECES_MAX]; /* the lag the frame after piece k is placed for */
+  long long *start;              /* each frame's start, frame_count */
+  atomic_size_t next;            /* the next piece to take */
+} frame_pieces;
+
+/* The frames of piece k searched in turn with p's scratch. */
+static void search_piece(frame_pieces *f, pitch_search *p, size_t k) {
+  double lag_guess = (double)p->yin.lag_max;
+  for (size_t i = f->first[k]; i < f->first[k + 1]; i++) {
+    f->start[i] = frame_start(p, f->settings, i, lag_guess);
+    lag_guess = search_frame(p, f->settings, f->track, i, f->start[i]);
+  }
+  f->last_guess[k] = lag_guess;
+}
+
+typedef struct piece_taker {
+  frame_pieces *pieces;
+  pitch_search *search;
+} piece_taker;
+
+/* Searches pieces as long as any is left. */
+static void take_pieces(void *arg) {
+  piece_taker *taker = arg;
+  size_t k;
+  while ((k = atomic_fetch_add(&taker->pieces->next, 1)) < taker->pieces->count)
+    search_piece(taker->pieces, taker->search, k);
+}
+
+/* The pieces of t's frames: about PIECE_FRAMES each, at most PIECES_MAX,
+ * piece k > 0 beginning after the quietest frame within half a piece of
+ * k * frame_count / count. */
+static void cut_pieces(frame_pieces *f, const intomo_pitch_track *t) {
+  const size_t n = t->frame_count;
+  const size_t pieces = n / PIECE_FRAMES;
+  f->count = pieces < 1 ? 1 : pieces > PIECES_MAX ? PIECES_MAX : pieces;
+  f->first[0] = 0;
+  for (size_t k = 1; k < f->count; k++) {
+    const size_t from = (2 * k - 1) * n / (2 * f->count), to = (2 * k + 1) * n / (2 * f->count);
+    size_t quietest = from;
+    for (size_t i = from; i < to; i++)
+      if (t->level_db[i] < t->level_db[quietest]) quietest = i;
+    f->first[k] = quietest + 1;
+  }
+  f->first[f->count] = n;
+}
+
+/* The frames of pieces 1 .. count - 1 that started elsewhere than the
+ * search in turn starts them, searched again in order with p. */
+static void join_pieces(frame_pieces *f, pitch_search *p, intomo_pitch_track *t) {
+  double lag_guess = f->last_guess[0]; /* piece 0 began as the search in turn does */
+  for (size_t k = 1; k < f->count; k++) {
+    size_t i = f->first[k];
+    for (; i < f->first[k + 1]; i++) {
+      const long long at = frame_start(p, f->settings, i, lag_guess);
+      if (at == f->start[i]) break;
+      lag_guess = search_frame(p, f->settings, t, i, at);
+      t->searched_again++;
+    }
+    if (i < f->first[k + 1]) lag_guess = f->last_guess[k]; /* the rest of the piece stands */
+  }
+}
+
+/* Every frame's level and candidates into t; returns the loudest level. */
 static double search_frames(pitch_search *p, const intomo_pitch_settings *s,
                             intomo_pitch_track *t) {
-  const double search_rate_hz = p->search_rate_hz, window = (double)p->yin.window;
-  const double longest_lag = (double)p->yin.lag_max;
-  double lag_guess = longest_lag;
   double peak_db = LEVEL_FLOOR_DB;
   for (size_t i = 0; i < t->frame_count; i++) {
-    const long long centre_search = llround((double)i * s->hop_s * search_rate_hz);
-    const long long start = centre_search - llround(0.5 * (window + lag_guess));
-    intomo_pitch_candidate *c = t->candidates + i * INTOMO_PITCH_MAX_CANDIDATES;
-    const size_t k = frame_candidates(p, s, start, c);
-    t->candidate_count[i] = (unsigned char)k;
-    lag_guess = next_lag_guess(search_rate_hz, longest_lag, s, c, k);
     t->level_db[i] = frame_level_db(p, s, i);
     peak_db = fmax(peak_db, t->level_db[i]);
   }
+  frame_pieces f = {.settings = s, .track = t};
+  f.start = s->frames_in_turn ? NULL : malloc(t->frame_count * sizeof *f.start + 1);
+  if (f.start) cut_pieces(&f, t);
+  pitch_search second;
+  if (!f.start || f.count < 2 || !search_copy(&second, p, s)) { /* the frames in turn */
+    double lag_guess = (double)p->yin.lag_max;
+    for (size_t i = 0; i < t->frame_count; i++)
+      lag_guess = search_frame(p, s, t, i, frame_start(p, s, i, lag_guess));
+    free(f.start);
+    return peak_db;
+  }
+  atomic_init(&f.next, 0);
+  piece_taker here = {&f, p}, beside = {&f, &second};
+  intomo_parallel_job job = {0};
+  intomo_parallel_start(&job, take_pieces, &beside);
+  take_pieces(&here);
+  intomo_parallel_join(&job);
+  search_destroy(&second);
+  join_pieces(&f, p, t);
+  t->piece_count = f.count;
+  free(f.start);
   return peak_db;
 }
 

@@ -29,6 +29,8 @@ typedef struct intomo_pitch_settings {
   double voicing_threshold; /* aperiodicity at which voiced and unvoiced cost the same */
   double silence_below_peak_db; /* frames this far below the loudest frame are unvoiced */
   double silence_absolute_db;   /* ... and frames below this level */
+  int frames_in_turn; /* 1: every frame searched on the calling thread, in
+                         turn (the results are the same; for the tests) */
 } intomo_pitch_settings;
 
 /* What the jump check did to a frame of the path (track.repaired). */
@@ -55,6 +57,10 @@ typedef struct intomo_pitch_track {
   /* all candidates, INTOMO_PITCH_MAX_CANDIDATES per frame, candidate_count[i] used */
   intomo_pitch_candidate *candidates;
   unsigned char *candidate_count;
+  /* the search's pieces (pitch.c, search_frames; 0: the frames were
+   * searched in turn), and how many frames were searched again because
+   * they started elsewhere than in turn */
+  size_t piece_count, searched_again;
 } intomo_pitch_track;
 
 /* Tracks F0 over samples[0 .. count) at sample_rate_hz, frame i centred at
