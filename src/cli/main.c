@@ -1,10 +1,14 @@
 /* intomo — the command line: parses (options.c) and dispatches. fit and
  * record run the library's pipeline (fit.c, record.c); contour and segment
  * make the one stage's output they print. */
-#define _POSIX_C_SOURCE 200809L
+#define _DEFAULT_SOURCE /* sbrk, madvise; POSIX.1-2008 besides */
 #include <errno.h>
 #if defined(__GLIBC__) /* errno.h, above, says */
 #include <malloc.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <sys/mman.h>
+#include <unistd.h>
 #endif
 #include <signal.h>
 #include <stdio.h>
@@ -132,14 +136,35 @@ static int is_any(const char *arg, const char *a, const char *b) {
  * it made before it makes the next thing (the decoded audio, the body's
  * surface, the clip's buffers): glibc's malloc is told to keep what is freed
  * for the next allocation (no trimming, no mmap below 32 MiB) and to serve
- * the body's loading thread from the same heap, so that pages once touched
- * are used again rather than fresh ones faulted in (a 10 s voice: 2,200
- * page faults down to 1,700; docs/performance.md). */
+ * the threads from the same heap, so that pages once touched are used again
+ * rather than fresh ones faulted in (a 10 s voice: 2,200 page faults down
+ * to 1,700). The heap is then grown once by HEAP_RESERVE_BYTES and marked
+ * for transparent huge pages, so that where the kernel gives them (THP
+ * "always" or "madvise") what a run touches comes 2 MiB at a time, not
+ * 4 KiB: 1,700 faults down to about 800, and a 10 s voice's `fit` 2 to 3 ms
+ * sooner (docs/performance.md). Nothing is touched here; a kernel without
+ * huge pages ignores the advice. */
+enum { HEAP_RESERVE_BYTES = 24 << 20, HUGE_PAGE_BYTES = 2 << 20 };
+
 static void tune_allocator(void) {
 #if defined(__GLIBC__)
   mallopt(M_ARENA_MAX, 1);
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TOP_PAD, HEAP_RESERVE_BYTES);
+  void *grown = malloc(1 << 20); /* more than the heap holds: it grows by the pad too */
+  const uintptr_t heap_end = (uintptr_t)sbrk(0);
+  const uintptr_t huge_mask = ~(uintptr_t)(HUGE_PAGE_BYTES - 1);
+  const uintptr_t from = ((uintptr_t)grown + HUGE_PAGE_BYTES - 1) & huge_mask;
+  const uintptr_t to = heap_end & huge_mask;
+  /* only the brk heap's own top (a sanitizer's or valgrind's malloc lives
+   * elsewhere) */
+  const int in_heap = grown && (uintptr_t)grown < heap_end &&
+                      heap_end - (uintptr_t)grown <= 2u * HEAP_RESERVE_BYTES;
+  if (in_heap && to > from)
+    madvise((void *)from, to - from, MADV_HUGEPAGE);
+  free(grown);
+  mallopt(M_TOP_PAD, 0);
 #endif
 }
 
