@@ -67,7 +67,7 @@ static const double FILTER_STOP_DB = 70.0;
 
 /* Partial sums in the inner loops (see decimate); lags of the difference
  * function, and outputs of the decimation filter, computed side by side. */
-enum { LANES = 8, TAU_BLOCK = 4, OUTPUT_BLOCK = 4 };
+enum { LANES = 8, TAU_BLOCK = 8, OUTPUT_BLOCK = 8 };
 
 /* The loops over LANES partial sums are the analysis's time. Built for
  * x86-64's baseline they run in 128-bit registers; where the CPU has AVX2
@@ -125,7 +125,9 @@ static void decimate_range(void *arg) {
     const long long last = first + (long long)((OUTPUT_BLOCK - 1) * factor);
     if (m + OUTPUT_BLOCK <= d->end && first >= 0 && (size_t)last + taps <= count) {
       const float *x0 = samples + first, *x1 = x0 + factor, *x2 = x1 + factor, *x3 = x2 + factor;
+      const float *x4 = x3 + factor, *x5 = x4 + factor, *x6 = x5 + factor, *x7 = x6 + factor;
       float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f}, l3[LANES] = {0.0f};
+      float l4[LANES] = {0.0f}, l5[LANES] = {0.0f}, l6[LANES] = {0.0f}, l7[LANES] = {0.0f};
       for (size_t k = 0; k < taps; k += LANES)
         for (size_t l = 0; l < LANES; l++) {
           const float tap = h[k + l];
@@ -133,8 +135,12 @@ static void decimate_range(void *arg) {
           l1[l] += tap * x1[k + l];
           l2[l] += tap * x2[k + l];
           l3[l] += tap * x3[k + l];
+          l4[l] += tap * x4[k + l];
+          l5[l] += tap * x5[k + l];
+          l6[l] += tap * x6[k + l];
+          l7[l] += tap * x7[k + l];
         }
-      const float *const lanes[OUTPUT_BLOCK] = {l0, l1, l2, l3};
+      const float *const lanes[OUTPUT_BLOCK] = {l0, l1, l2, l3, l4, l5, l6, l7};
       for (size_t b = 0; b < OUTPUT_BLOCK; b++) {
         float sum_out = 0.0f;
         for (size_t l = 0; l < LANES; l++) sum_out += lanes[b][l];
@@ -309,6 +315,7 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
     for (; tau + TAU_BLOCK <= y->lag_max + 1; tau += TAU_BLOCK) {
       const float *p = y->b, *q = y->b + tau;
       float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f}, l3[LANES] = {0.0f};
+      float l4[LANES] = {0.0f}, l5[LANES] = {0.0f}, l6[LANES] = {0.0f}, l7[LANES] = {0.0f};
       size_t j = 0;
       for (; j + LANES <= W; j += LANES)
         for (size_t l = 0; l < LANES; l++) {
@@ -317,8 +324,12 @@ static void yin_difference(yin_state *y, const float *samples, size_t count, lon
           l1[l] += x * q[j + l + 1];
           l2[l] += x * q[j + l + 2];
           l3[l] += x * q[j + l + 3];
+          l4[l] += x * q[j + l + 4];
+          l5[l] += x * q[j + l + 5];
+          l6[l] += x * q[j + l + 6];
+          l7[l] += x * q[j + l + 7];
         }
-      const float *const lanes[TAU_BLOCK] = {l0, l1, l2, l3};
+      const float *const lanes[TAU_BLOCK] = {l0, l1, l2, l3, l4, l5, l6, l7};
       for (size_t k = 0; k < TAU_BLOCK; k++) {
         float r = 0.0f;
         for (size_t i = j; i < W; i++) r += p[i] * q[i + k];
