@@ -150,7 +150,37 @@ static void test_invalid(void) {
   CHECK_NEAR(w[0] + w[5], 1.0, 1e-15);
 }
 
+/* intomo_trajectory_velocity gives eval's velocity, bit for bit, at
+ * random times, the knots, beyond both ends and at NaN; zeros without a
+ * trajectory. */
+static void test_velocity_alone(void) {
+  intomo_trajectory t;
+  random_chain(&t, 9, 77u);
+  unsigned seed = 5u;
+  const double end = intomo_trajectory_duration_s(&t);
+  size_t differ = 0, checked = 0;
+  for (int q = 0; q < 2000 + 9 + 3; q++) {
+    const double time = q < 2000   ? uniform(&seed, -0.2, end + 0.2)
+                        : q < 2009 ? t.knots[q - 2000].time_s
+                        : q == 2009 ? -1.0
+                        : q == 2010 ? end * 2.0
+                                    : NAN;
+    intomo_trajectory_sample at;
+    intomo_trajectory_eval(&t, time, &at);
+    double velocity[3] = {1.0, 1.0, 1.0};
+    intomo_trajectory_velocity(&t, time, velocity);
+    differ += memcmp(velocity, at.velocity_m_per_s, sizeof velocity) != 0;
+    checked++;
+  }
+  CHECK(checked == 2012 && differ == 0);
+  intomo_trajectory_destroy(&t);
+  double velocity[3] = {1.0, 1.0, 1.0};
+  intomo_trajectory_velocity(&t, 0.5, velocity);
+  CHECK(velocity[0] == 0.0 && velocity[1] == 0.0 && velocity[2] == 0.0);
+}
+
 int main(void) {
+  test_velocity_alone();
   test_boundaries_and_continuity();
   test_minimum_jerk_curve();
   test_jerk_integral_against_quadrature();

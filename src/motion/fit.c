@@ -433,9 +433,9 @@ static void fill_segments(const fit_samples *s, const intomo_trajectory *t, doub
     const int steps = REPORT_STEPS_PER_SEGMENT_MIN;
     for (int q = 0; q <= steps; q++) {
       double time = g->start_s + (g->end_s - g->start_s) * q / steps;
-      intomo_trajectory_sample at;
-      intomo_trajectory_eval(t, time, &at);
-      double speed = norm3(at.velocity_m_per_s);
+      double velocity_m_per_s[3];
+      intomo_trajectory_velocity(t, time, velocity_m_per_s);
+      double speed = norm3(velocity_m_per_s);
       if (speed > g->peak_speed_m_per_s) {
         g->peak_speed_m_per_s = speed;
         g->peak_speed_time_s = time;
@@ -462,10 +462,10 @@ static void measure_speed_fit(const fit_samples *s, const intomo_trajectory *t,
   mean = weight_sum > 0.0 ? mean / weight_sum : 0.0;
   double residual_sum = 0.0, total_sum = 0.0;
   for (size_t j = 0; j < s->count; j++) {
-    intomo_trajectory_sample at;
-    intomo_trajectory_eval(t, s->time_s[j], &at);
+    double velocity_m_per_s[3];
+    intomo_trajectory_velocity(t, s->time_s[j], velocity_m_per_s);
     double target = r->k_m_per_s * s->feature[j];
-    double miss = target - norm3(at.velocity_m_per_s);
+    double miss = target - norm3(velocity_m_per_s);
     residual_sum += s->weight_s[j] * miss * miss;
     total_sum += s->weight_s[j] * (target - mean) * (target - mean);
   }

@@ -131,23 +131,49 @@ static void hermite_weights_all(double s, double weights[4][6]) {
     }
 }
 
-void intomo_trajectory_eval(const intomo_trajectory *t, double time_s,
-                            intomo_trajectory_sample *out) {
-  memset(out, 0, sizeof *out);
-  if (!t || !t->knots || t->knot_count < 2) return;
+/* The segment holding time_s (clamped to the trajectory; NaN is its
+ * start) in *k0, *k1 and the normalised time on it; 0 when t has none. */
+static int locate(const intomo_trajectory *t, double time_s, const intomo_knot **k0,
+                  const intomo_knot **k1, double *s) {
+  if (!t || !t->knots || t->knot_count < 2) return 0;
   const double end = intomo_trajectory_duration_s(t);
   if (!(time_s > 0.0)) time_s = 0.0; /* also maps NaN to the start */
   if (time_s > end) time_s = end;
   size_t i = find_segment(t, time_s);
-  const intomo_knot *k0 = &t->knots[i], *k1 = &t->knots[i + 1];
-  double s = (time_s - k0->time_s) / (k1->time_s - k0->time_s);
-  if (s > 1.0) s = 1.0;
+  *k0 = &t->knots[i];
+  *k1 = &t->knots[i + 1];
+  *s = (time_s - (*k0)->time_s) / ((*k1)->time_s - (*k0)->time_s);
+  if (*s > 1.0) *s = 1.0;
+  return 1;
+}
+
+void intomo_trajectory_eval(const intomo_trajectory *t, double time_s,
+                            intomo_trajectory_sample *out) {
+  memset(out, 0, sizeof *out);
+  const intomo_knot *k0, *k1;
+  double s;
+  if (!locate(t, time_s, &k0, &k1, &s)) return;
   double w[4][6];
   hermite_weights_all(s, w);
   segment_derivative_weighted(k0, k1, 0, w[0], out->position_m);
   segment_derivative_weighted(k0, k1, 1, w[1], out->velocity_m_per_s);
   segment_derivative_weighted(k0, k1, 2, w[2], out->acceleration_m_per_s2);
   segment_derivative_weighted(k0, k1, 3, w[3], out->jerk_m_per_s3);
+}
+
+/* intomo_hermite_weights makes a row of hermite_weights_all's by the same
+ * products and sums, so the velocity is eval's. */
+void intomo_trajectory_velocity(const intomo_trajectory *t, double time_s,
+                                double velocity_m_per_s[3]) {
+  const intomo_knot *k0, *k1;
+  double s;
+  if (!locate(t, time_s, &k0, &k1, &s)) {
+    velocity_m_per_s[0] = velocity_m_per_s[1] = velocity_m_per_s[2] = 0.0;
+    return;
+  }
+  double w[6];
+  intomo_hermite_weights(s, 1, w);
+  segment_derivative_weighted(k0, k1, 1, w, velocity_m_per_s);
 }
 
 double intomo_trajectory_segment_jerk_integral(const intomo_trajectory *t, size_t segment) {

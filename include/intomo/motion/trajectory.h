@@ -65,6 +65,11 @@ double intomo_trajectory_duration_s(const intomo_trajectory *trajectory);
 void intomo_trajectory_eval(const intomo_trajectory *trajectory, double time_s,
                             intomo_trajectory_sample *out);
 
+/* The velocity alone at time_s: the numbers intomo_trajectory_eval gives as
+ * velocity_m_per_s, for a quarter of its work. */
+void intomo_trajectory_velocity(const intomo_trajectory *trajectory, double time_s,
+                                double velocity_m_per_s[3]);
+
 /* The exact integral of |x'''(t)|^2 over segment `segment` (0-based), in
  * m^2/s^5 (3-point Gauss-Legendre, exact for the quadratic jerk). */
 double intomo_trajectory_segment_jerk_integral(const intomo_trajectory *trajectory,
