@@ -1,7 +1,7 @@
-/* Tests for src/analysis/pitch.c: the frames searched in pieces on two
- * threads (each piece's first frames searched again where they started
- * elsewhere than in turn) give the track that the search in turn gives,
- * bit for bit. */
+/* Tests for src/analysis/pitch.c: the decimation made in pieces and the
+ * frames searched in pieces on two threads (each piece's first frames
+ * searched again where they started elsewhere than in turn) give the track
+ * that one thread gives, bit for bit. */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -65,7 +65,7 @@ static void compare(const char *name, double rate_hz, double duration_s, double 
   intomo_error err;
   CHECK_STATUS(intomo_pitch_run(samples, count, rate_hz, &settings, frames, &in_turn, &err),
                INTOMO_OK);
-  settings.frames_in_turn = 0;
+  settings.one_thread = 0;
   CHECK_STATUS(intomo_pitch_run(samples, count, rate_hz, &settings, frames, &split, &err),
                INTOMO_OK);
   const size_t n = frames;

@@ -82,9 +82,9 @@ enum { LANES = 8, TAU_BLOCK = 8, OUTPUT_BLOCK = 8 };
 #define INTOMO_VECTOR_LOOPS
 #endif
 
-/* From this many outputs on (about 2 s at 11 kHz), decimate filters the
- * second half on a second thread. */
-enum { DECIMATE_SPLIT_MIN = 20000 };
+/* From this many outputs on (about 2 s at 11 kHz), decimate's pieces of
+ * DECIMATE_PIECE outputs are shared with a second thread. */
+enum { DECIMATE_SPLIT_MIN = 20000, DECIMATE_PIECE = 4096 };
 
 static size_t decimation_factor(double rate_hz, double f0_max_hz) {
   const double least_hz = fmax(ANALYSIS_RATE_MIN_HZ, 2.0 * ANALYSIS_HARMONICS * f0_max_hz);
@@ -103,27 +103,29 @@ static double bessel_i0(double x) {
   return sum;
 }
 
-/* The decimation's outputs begin .. end - 1 (decimate). */
+/* The decimation (decimate): its out_count outputs made in pieces of
+ * DECIMATE_PIECE, each taken by whichever thread is free. */
 typedef struct decimation {
   const float *samples, *h;
   size_t count, factor, half, taps;
   float *out;
-  size_t begin, end;
+  size_t out_count;
+  atomic_size_t next; /* the next piece to take */
 } decimation;
 
+/* The decimation's outputs begin .. end - 1. */
 INTOMO_VECTOR_LOOPS
-static void decimate_range(void *arg) {
-  const decimation *d = arg;
+static void decimate_range(const decimation *d, size_t begin, size_t end) {
   const float *samples = d->samples, *h = d->h;
   const size_t count = d->count, factor = d->factor, half = d->half, taps = d->taps;
   float *out = d->out;
   /* OUTPUT_BLOCK outputs side by side where all are inside the signal: each
    * output's LANES partial sums are its own chains of adds (the same terms
    * in the same order as alone), which no longer wait on each other. */
-  for (size_t m = d->begin; m < d->end;) {
+  for (size_t m = begin; m < end;) {
     const long long first = (long long)(m * factor) - (long long)half;
     const long long last = first + (long long)((OUTPUT_BLOCK - 1) * factor);
-    if (m + OUTPUT_BLOCK <= d->end && first >= 0 && (size_t)last + taps <= count) {
+    if (m + OUTPUT_BLOCK <= end && first >= 0 && (size_t)last + taps <= count) {
       const float *x0 = samples + first, *x1 = x0 + factor, *x2 = x1 + factor, *x3 = x2 + factor;
       const float *x4 = x3 + factor, *x5 = x4 + factor, *x6 = x5 + factor, *x7 = x6 + factor;
       float l0[LANES] = {0.0f}, l1[LANES] = {0.0f}, l2[LANES] = {0.0f}, l3[LANES] = {0.0f};
@@ -168,10 +170,23 @@ static void decimate_range(void *arg) {
   }
 }
 
+/* Makes pieces of the decimation as long as any is left. */
+static void decimate_pieces(void *arg) {
+  decimation *d = arg;
+  for (size_t k; (k = atomic_fetch_add(&d->next, 1)) < (d->out_count + DECIMATE_PIECE - 1) /
+                                                          DECIMATE_PIECE;) {
+    const size_t begin = k * DECIMATE_PIECE;
+    decimate_range(d, begin, begin + DECIMATE_PIECE < d->out_count ? begin + DECIMATE_PIECE
+                                                                   : d->out_count);
+  }
+}
+
 /* samples low-passed (a Kaiser-windowed sinc with the edges above, unit gain
  * at DC, zero phase) and kept at every factor-th sample: output m is the
- * filtered input at sample m * factor. NULL when out of memory. */
-static float *decimate(const float *samples, size_t count, size_t factor, size_t *out_count) {
+ * filtered input at sample m * factor, made on this thread alone when
+ * one_thread. NULL when out of memory. */
+static float *decimate(const float *samples, size_t count, size_t factor, int one_thread,
+                       size_t *out_count) {
   const double transition = (FILTER_STOP_EDGE - FILTER_PASS_EDGE) / (double)factor;
   const double cutoff = 0.5 * (FILTER_PASS_EDGE + FILTER_STOP_EDGE) / (double)factor;
   const double beta = 0.1102 * (FILTER_STOP_DB - 8.7);
@@ -198,17 +213,19 @@ static float *decimate(const float *samples, size_t count, size_t factor, size_t
     sum += tap;
   }
   for (size_t k = 0; k <= 2 * half; k++) h[k] = (float)(h[k] / sum);
-  /* Each output is the same whoever computes it: a long signal's second
-   * half is filtered on a second thread. */
-  decimation halves[2];
-  const size_t mid = *out_count >= DECIMATE_SPLIT_MIN ? *out_count / 2 : *out_count;
-  for (int i = 0; i < 2; i++)
-    halves[i] = (decimation){samples, h, count, factor, half, taps, out, i ? mid : 0,
-                             i ? *out_count : mid};
-  intomo_parallel_job beside = {0};
-  if (mid < *out_count) intomo_parallel_start(&beside, decimate_range, &halves[1]);
-  decimate_range(&halves[0]);
-  intomo_parallel_join(&beside);
+  /* Each output is the same whoever computes it: a long signal's pieces
+   * are taken by this thread and a second one. */
+  decimation d = {.samples = samples, .h = h, .count = count, .factor = factor,
+                  .half = half, .taps = taps, .out = out, .out_count = *out_count};
+  atomic_init(&d.next, 0);
+  if (one_thread || *out_count < DECIMATE_SPLIT_MIN) {
+    decimate_range(&d, 0, *out_count);
+  } else {
+    intomo_parallel_job beside = {0};
+    intomo_parallel_start(&beside, decimate_pieces, &d);
+    decimate_pieces(&d);
+    intomo_parallel_join(&beside);
+  }
   free(h);
   return out;
 }
@@ -1170,7 +1187,8 @@ static int search_create(pitch_search *p, const float *samples, size_t count, do
   p->factor = decimation_factor(rate, s->f0_max_hz);
   p->search_rate_hz = rate / (double)p->factor;
   p->search_count = count;
-  p->decimated = p->factor > 1 ? decimate(samples, count, p->factor, &p->search_count) : NULL;
+  p->decimated =
+      p->factor > 1 ? decimate(samples, count, p->factor, s->one_thread, &p->search_count) : NULL;
   p->search = p->factor > 1 ? p->decimated : samples;
   if (!search_scratch_create(p, s) || (p->factor > 1 && !p->decimated)) {
     search_destroy(p);
@@ -1379,7 +1397,7 @@ static double search_frames(pitch_search *p, const intomo_pitch_settings *s,
     peak_db = fmax(peak_db, t->level_db[i]);
   }
   frame_pieces f = {.settings = s, .track = t};
-  f.start = s->frames_in_turn ? NULL : malloc(t->frame_count * sizeof *f.start + 1);
+  f.start = s->one_thread ? NULL : malloc(t->frame_count * sizeof *f.start + 1);
   if (f.start) cut_pieces(&f, t);
   pitch_search second;
   if (!f.start || f.count < 2 || !search_copy(&second, p, s)) { /* the frames in turn */

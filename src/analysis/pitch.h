@@ -29,8 +29,9 @@ typedef struct intomo_pitch_settings {
   double voicing_threshold; /* aperiodicity at which voiced and unvoiced cost the same */
   double silence_below_peak_db; /* frames this far below the loudest frame are unvoiced */
   double silence_absolute_db;   /* ... and frames below this level */
-  int frames_in_turn; /* 1: every frame searched on the calling thread, in
-                         turn (the results are the same; for the tests) */
+  int one_thread; /* 1: the decimation and every frame's search made on the
+                     calling thread, in turn (the results are the same; for
+                     the tests) */
 } intomo_pitch_settings;
 
 /* What the jump check did to a frame of the path (track.repaired). */
