@@ -280,11 +280,14 @@ static int same_target(const output_target *a, const output_target *b) {
          (b->name && a->name && strcmp(a->name, b->name) == 0);
 }
 
-/* A hidden name beside the file, unused, created empty with O_EXCL:
+/* A hidden name beside the file, unused, made by make(dir_fd, hidden,
+ * arg) (which fails with EEXIST when the name is taken):
  * ".NAME.intomo-XXXXXX", NAME cut (between UTF-8 characters) so that the
- * whole stays a legal file name however long NAME is. Returns the open
- * descriptor, or -1 with errno set. */
-static int create_hidden(int dir_fd, const char *name, char out[NAME_MAX + 1]) {
+ * whole stays a legal file name however long NAME is. Returns what make
+ * returned (-1 with errno set on failure). */
+static int make_hidden(int dir_fd, const char *name, char out[NAME_MAX + 1],
+                       int (*make)(int dir_fd, const char *hidden, const void *arg),
+                       const void *arg) {
   static const char letters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
   /* atomic: two threads of one program may write their sets at once */
   static atomic_ulong counter = 0;
@@ -307,11 +310,26 @@ static int create_hidden(int dir_fd, const char *name, char out[NAME_MAX + 1]) {
     }
     suffix[6] = '\0';
     snprintf(out, NAME_MAX + 1, ".%.*s.intomo-%s", (int)keep, name, suffix);
-    const int fd = openat(dir_fd, out, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
-    if (fd >= 0 || errno != EEXIST) return fd;
+    const int made = make(dir_fd, out, arg);
+    if (made >= 0 || errno != EEXIST) return made;
   }
   errno = EEXIST;
   return -1;
+}
+
+static int open_new(int dir_fd, const char *hidden, const void *arg) {
+  (void)arg;
+  return openat(dir_fd, hidden, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+}
+
+static int link_new(int dir_fd, const char *hidden, const void *existing) {
+  return linkat(dir_fd, (const char *)existing, dir_fd, hidden, 0);
+}
+
+/* A hidden name beside the file, created empty with O_EXCL; the open
+ * descriptor, or -1 with errno set. */
+static int create_hidden(int dir_fd, const char *name, char out[NAME_MAX + 1]) {
+  return make_hidden(dir_fd, name, out, open_new, NULL);
 }
 
 /* Writes all of bytes to fd (EINTR and a full non-blocking stream waited
@@ -365,24 +383,17 @@ static intomo_status write_temporary(output_target *t, const intomo_bytes *bytes
  * away just before. */
 static intomo_status replace_file(output_target *t, intomo_error *err) {
   if (t->existed) {
-    const int placeholder = create_hidden(t->dir_fd, t->name, t->backup);
-    if (placeholder < 0)
-      return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot write: %s", t->path,
-                              strerror(errno));
-    close(placeholder);
-    t->has_backup = 1;
-    /* linkat cannot replace the placeholder: it is removed first, and a
-     * name that meanwhile appeared makes linkat fail (EEXIST). */
-    unlinkat(t->dir_fd, t->backup, 0);
-    if (linkat(t->dir_fd, t->name, t->dir_fd, t->backup, 0) != 0) {
-      const int placeholder_again =
-          openat(t->dir_fd, t->backup, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
-      if (placeholder_again < 0) {
-        t->has_backup = 0;
+    /* a second name for the old file, made by linkat itself (EEXIST: the
+     * name is taken, another is tried) */
+    if (make_hidden(t->dir_fd, t->name, t->backup, link_new, t->name) == 0) {
+      t->has_backup = 1;
+    } else {
+      const int placeholder = create_hidden(t->dir_fd, t->name, t->backup);
+      if (placeholder < 0)
         return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot write: %s", t->path,
                                 strerror(errno));
-      }
-      close(placeholder_again);
+      close(placeholder);
+      t->has_backup = 1;
       if (renameat(t->dir_fd, t->name, t->dir_fd, t->backup) != 0)
         return intomo_error_set(err, INTOMO_ERR_IO, "%s: cannot write: %s", t->path,
                                 strerror(errno));
