@@ -141,10 +141,10 @@ static int is_any(const char *arg, const char *a, const char *b) {
  * to 1,700). The heap is then grown once by HEAP_RESERVE_BYTES and marked
  * for transparent huge pages, so that where the kernel gives them (THP
  * "always" or "madvise") what a run touches comes 2 MiB at a time, not
- * 4 KiB: 1,700 faults down to about 800, and a 10 s voice's `fit` 2 to 3 ms
- * sooner (docs/performance.md). Nothing is touched here; a kernel without
- * huge pages ignores the advice. */
-enum { HEAP_RESERVE_BYTES = 24 << 20, HUGE_PAGE_BYTES = 2 << 20 };
+ * 4 KiB: 1,700 faults down to 350-370 (docs/performance.md). Nothing is
+ * touched here; a kernel without huge pages ignores the advice. */
+enum { HEAP_RESERVE_BYTES = 24 << 20, HUGE_PAGE_BYTES = 2 << 20, GROW_BYTES = 1 << 20 };
+static void *volatile below_huge_pages; /* volatile: the block is never read, but must be made */
 
 static void tune_allocator(void) {
 #if defined(__GLIBC__)
@@ -152,19 +152,26 @@ static void tune_allocator(void) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   mallopt(M_TOP_PAD, HEAP_RESERVE_BYTES);
-  void *grown = malloc(1 << 20); /* more than the heap holds: it grows by the pad too */
+  void *grown = malloc(GROW_BYTES); /* more than the heap holds: it grows by the pad too */
   const uintptr_t heap_end = (uintptr_t)sbrk(0);
   const uintptr_t huge_mask = ~(uintptr_t)(HUGE_PAGE_BYTES - 1);
-  const uintptr_t from = ((uintptr_t)grown + HUGE_PAGE_BYTES - 1) & huge_mask;
+  /* The huge pages begin past the block and the free top's header after it,
+   * which malloc has just written: a 2 MiB stretch with a small page in use
+   * already would stay in small pages. */
+  const uintptr_t after_block = (uintptr_t)grown + GROW_BYTES + 64;
+  const uintptr_t from = (after_block + HUGE_PAGE_BYTES - 1) & huge_mask;
   const uintptr_t to = heap_end & huge_mask;
   /* only the brk heap's own top (a sanitizer's or valgrind's malloc lives
    * elsewhere) */
   const int in_heap = grown && (uintptr_t)grown < heap_end &&
                       heap_end - (uintptr_t)grown <= 2u * HEAP_RESERVE_BYTES;
-  if (in_heap && to > from)
-    madvise((void *)from, to - from, MADV_HUGEPAGE);
+  const int huge = in_heap && to > from && madvise((void *)from, to - from, MADV_HUGEPAGE) == 0;
   free(grown);
   mallopt(M_TOP_PAD, 0);
+  /* What lies below the huge pages (up to 3 MiB) is held by one block that
+   * is never used, so that the run's allocations come from the huge pages;
+   * the block's pages are never touched. */
+  if (huge) below_huge_pages = malloc(from - (uintptr_t)grown - 2 * 4096);
 #endif
 }
 
