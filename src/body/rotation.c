@@ -4,32 +4,6 @@
 #include <math.h>
 #include <string.h>
 
-double intomo_dot3(const double a[3], const double b[3]) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-void intomo_cross3(const double a[3], const double b[3], double out[3]) {
-  const double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                       a[0] * b[1] - a[1] * b[0]};
-  memcpy(out, c, sizeof c);
-}
-
-double intomo_normalise3(double v[3]) {
-  const double n = sqrt(intomo_dot3(v, v));
-  if (n > 0.0)
-    for (int d = 0; d < 3; d++) v[d] /= n;
-  return n;
-}
-
-double intomo_distance3(const double a[3], const double b[3]) {
-  const double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-  return sqrt(intomo_dot3(d, d));
-}
-
-void intomo_add_scaled3(const double a[3], double s, const double b[3], double out[3]) {
-  for (int d = 0; d < 3; d++) out[d] = a[d] + s * b[d];
-}
-
 void intomo_reject3(const double v[3], const double axis[3], double out[3]) {
   const double along = intomo_dot3(v, axis);
   for (int d = 0; d < 3; d++) out[d] = v[d] - along * axis[d];

@@ -5,18 +5,44 @@
 #ifndef INTOMO_ROTATION_H
 #define INTOMO_ROTATION_H
 
+#include <math.h>
+#include <string.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
 /* --- vectors ----------------------------------------------------------------- */
-double intomo_dot3(const double a[3], const double b[3]);
-void intomo_cross3(const double a[3], const double b[3], double out[3]);
+/* Inline: the body model and the pose call these in their innermost loops. */
+static inline double intomo_dot3(const double a[3], const double b[3]) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline void intomo_cross3(const double a[3], const double b[3], double out[3]) {
+  const double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                       a[0] * b[1] - a[1] * b[0]};
+  memcpy(out, c, sizeof c);
+}
+
 /* Scales v to unit length and returns its length (a zero v stays zero). */
-double intomo_normalise3(double v[3]);
-double intomo_distance3(const double a[3], const double b[3]);
+static inline double intomo_normalise3(double v[3]) {
+  const double n = sqrt(intomo_dot3(v, v));
+  if (n > 0.0)
+    for (int d = 0; d < 3; d++) v[d] /= n;
+  return n;
+}
+
+static inline double intomo_distance3(const double a[3], const double b[3]) {
+  const double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  return sqrt(intomo_dot3(d, d));
+}
+
 /* out = a + s b */
-void intomo_add_scaled3(const double a[3], double s, const double b[3], double out[3]);
+static inline void intomo_add_scaled3(const double a[3], double s, const double b[3],
+                                      double out[3]) {
+  for (int d = 0; d < 3; d++) out[d] = a[d] + s * b[d];
+}
+
 /* The component of v perpendicular to the unit axis. */
 void intomo_reject3(const double v[3], const double axis[3], double out[3]);
 /* The angle between a and b, radians (0 when either is zero). */
