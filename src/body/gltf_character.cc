@@ -907,11 +907,12 @@ class Densified {
     return total;
   }
 
-  // Points 0, step, 2 step, ... of it into to (room for all of them).
-  void Keep(size_t step, intomo_surface_point *to) const {
+  // Points 0, step, 2 step, ... of it into to (room for all of them); how
+  // many were written.
+  size_t Keep(size_t step, intomo_surface_point *to) const {
     size_t next = 0, k_out = 0;
     for (; next < list_.size(); next += step) to[k_out++] = list_[next];
-    if (!(spacing_ > 0.0)) return;
+    if (!(spacing_ > 0.0)) return k_out;
     size_t made = list_.size();
     for (size_t k = 0; k + 2 < triangles_.size() && made < kMaxSurfaceRead; k += 3) {
       if (!Whole(k)) continue;
@@ -921,6 +922,7 @@ class Densified {
       if (next < made + adds) Fill(a, b, c, steps, made, step, &next, to, &k_out);
       made += adds;
     }
+    return k_out;
   }
 
  private:
@@ -970,9 +972,11 @@ bool KeepEvenly(const Densified &surface, intomo_surface_point **to, size_t *cou
   const size_t kept = (total + step - 1) / step;
   *count = 0;
   if (kept == 0) return true;
-  *to = static_cast<intomo_surface_point *>(std::calloc(kept, sizeof **to));
+  // (malloc, not calloc: Keep writes every one of them, as Count counted)
+  *to = static_cast<intomo_surface_point *>(std::malloc(kept * sizeof **to));
   if (!*to) return false;
-  surface.Keep(step, *to);
+  const size_t written = surface.Keep(step, *to);
+  if (written < kept) std::memset(*to + written, 0, (kept - written) * sizeof **to);
   *count = kept;
   return true;
 }
