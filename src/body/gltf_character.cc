@@ -1802,6 +1802,12 @@ std::vector<float> InverseBindMatrices(const std::vector<double> &world,
 // matrices are their rest, and the mesh goes on a root node of its own.
 void AppendDescription(json *doc, std::vector<unsigned char> *bin,
                        const intomo_scene_description *d) {
+  // room for every view (and its alignment) at once: the buffer is not
+  // copied again each time it outgrows itself
+  size_t bytes = 64 * d->node_count + 4;
+  for (size_t m = 0; m < d->mesh_count; m++)
+    bytes += d->meshes[m].vertex_count * (12 + 12 + 8 + 16) + 4 * d->meshes[m].index_count + 16;
+  bin->reserve(bin->size() + bytes);
   ArrayMember(doc, "meshes");
   ArrayMember(doc, "materials");
   std::vector<size_t> mesh_index(d->mesh_count);
