@@ -1,6 +1,6 @@
 # One test program per module, then end-to-end and viewer tests.
-set(INTOMO_UNIT_TESTS status text parallel decode capture take pitch contour segment trajectory fit pose export plot
-  report character preview pipeline)
+set(INTOMO_UNIT_TESTS status text parallel decode capture take pitch contour segment trajectory fit
+  pose export plot report character preview pipeline)
 foreach(name IN LISTS INTOMO_UNIT_TESTS)
   add_executable(test_${name} test_${name}.c)
   target_link_libraries(test_${name} PRIVATE intomo intomo_warnings PkgConfig::SNDFILE m)
