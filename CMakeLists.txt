@@ -177,6 +177,8 @@ target_include_directories(bench_fit_scaling PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(bench_fit_scaling PRIVATE intomo intomo_warnings m)
 add_executable(bench_stage_timing bench/stage_timing.c bench/bench_clock.c)
 target_link_libraries(bench_stage_timing PRIVATE intomo intomo_warnings m)
+add_executable(bench_page_faults bench/page_faults.c bench/bench_clock.c)
+target_link_libraries(bench_page_faults PRIVATE intomo_warnings)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -66,6 +66,7 @@ fuzz:
 bench:
 	@bash scripts/install-deps bench
 	@$(MAKE) --no-print-directory build
+	$(BUILD_DIR)/bench_page_faults 2000 5
 	$(BUILD_DIR)/bench_fit_scaling 7
 	bash bench/pipeline.sh $(BUILD_DIR) $(BUILD_DIR)/bench-out
 	bash bench/record_latency.sh $(BUILD_DIR) $(BUILD_DIR)/bench-out/record 15

@@ -98,6 +98,13 @@ echo "- build: $build ($(awk -F= '/^CMAKE_BUILD_TYPE:/ { print $2 }' "$build/CMa
   "$(gcc -dumpfullversion 2>/dev/null || true), Ceres $(dpkg-query -W -f '${Version}' libceres-dev 2>/dev/null || echo '?')"
 echo "- peers: $(have aubiopitch && echo "aubio $(dpkg-query -W -f '${Version}' aubio-tools 2>/dev/null)"), $(have praat && praat --version | head -1), $(hyperfine --version)"
 echo "- load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+# What a page touched the first time costs here (bench/page_faults.c): a
+# whole process of intomo pays it for every page it uses.
+if [[ -x $build/bench_page_faults ]]; then
+  echo "- fresh memory (\`bench_page_faults 2000 5\`, median per 4 KiB page):" \
+    "$("$build/bench_page_faults" 2000 5 | awk -F'|' 'NR > 2 { gsub(/ /, "", $3); gsub(/ /, "", $5);
+      printf "%s%s %s us", (NR > 3 ? ", " : ""), ($3 == "none" ? "small pages" : "huge pages"), $5 }')"
+fi
 echo
 
 # --- voices -----------------------------------------------------------------------
