@@ -62,8 +62,13 @@ void intomo_quaternion_from_columns(const double x[3], const double y[3], const 
 }
 
 void intomo_quaternion_normalise(double q[4]) {
+  /* the largest magnitude (a NaN skipped, as fmax does; compared here, not
+   * by fmax, which is a call into libm) */
   double big = 0.0;
-  for (int k = 0; k < 4; k++) big = fmax(big, fabs(q[k]));
+  for (int k = 0; k < 4; k++) {
+    const double magnitude = fabs(q[k]);
+    if (magnitude > big) big = magnitude;
+  }
   if (!(big > 0.0) || !isfinite(big)) {
     intomo_quaternion_identity(q);
     return;
