@@ -166,12 +166,13 @@ static void tune_allocator(void) {
   const int in_heap = grown && (uintptr_t)grown < heap_end &&
                       heap_end - (uintptr_t)grown <= 2u * HEAP_RESERVE_BYTES;
   const int huge = in_heap && to > from && madvise((void *)from, to - from, MADV_HUGEPAGE) == 0;
+  const size_t below_bytes = from - (uintptr_t)grown - 2 * 4096;
   free(grown);
   mallopt(M_TOP_PAD, 0);
   /* What lies below the huge pages (up to 3 MiB) is held by one block that
    * is never used, so that the run's allocations come from the huge pages;
    * the block's pages are never touched. */
-  if (huge) below_huge_pages = malloc(from - (uintptr_t)grown - 2 * 4096);
+  if (huge) below_huge_pages = malloc(below_bytes);
 #endif
 }
 
