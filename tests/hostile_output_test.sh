@@ -93,8 +93,13 @@ for user in "${users[@]}"; do
   as "$user" mkfifo "$out/fifo.csv"
   timeout 60 cat "$out/fifo.csv" > "$work/from-fifo.csv" &
   reader=$!
+  # Opening it for writing here returns once the reader has it open, so
+  # intomo finds a reader however late the machine lets cat start; the
+  # reader ends when both have closed it.
+  exec 3> "$out/fifo.csv"
   run "$user" fit "$wav" -o "$out/clip.glb" --csv "$out/fifo.csv" -q 2> "$work/stderr"
   rc=$?
+  exec 3>&-
   wait "$reader"
   reader=
   if [ $rc -eq 0 ] && [ -p "$out/fifo.csv" ] && head -1 "$work/from-fifo.csv" | grep -q '^time_s,'; then ok
