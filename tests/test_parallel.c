@@ -1,10 +1,14 @@
-/* Tests for src/core/parallel.c: every job runs exactly once, whether its
- * thread runs it or the caller takes it back at the join; when every record
- * is in use, a job runs in turn, before intomo_parallel_start returns. */
+/* Tests for src/core/parallel.c: every job runs exactly once, whether a
+ * worker runs it or the caller takes it back at the join; when every record
+ * is in use, a job runs in turn, before intomo_parallel_start returns; a
+ * worker whose job is done takes the next one (no new thread). */
+#define _GNU_SOURCE
 #include <pthread.h>
 #include <sched.h>
 #include <stdatomic.h>
 #include <stdlib.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "check.h"
 #include "core/parallel.h"
@@ -12,6 +16,7 @@
 typedef struct counted {
   atomic_int runs;
   pthread_t ran_on;
+  pid_t ran_on_tid; /* the kernel's thread id, never reused by a new thread soon */
   atomic_int *release; /* when not NULL, the job waits until it is set,
                           unless the caller runs it */
 } counted;
@@ -23,6 +28,7 @@ static void count(void *arg) {
   if (c->release && !pthread_equal(pthread_self(), caller))
     while (!atomic_load(c->release)) sched_yield();
   c->ran_on = pthread_self();
+  c->ran_on_tid = gettid();
   atomic_fetch_add(&c->runs, 1);
 }
 
@@ -30,6 +36,25 @@ enum { JOBS = 500, HELD = 64 };
 
 int main(void) {
   caller = pthread_self();
+  /* a worker is used again (first, while no other waits): a job run on a
+   * worker, then, once the worker waits (given time to), the next job goes
+   * to the same thread (the kernel's thread ids: glibc gives a new thread a
+   * gone one's pthread_t) */
+  int reused = 0;
+  for (int attempt = 0; attempt < 20 && !reused; attempt++) {
+    counted first = {0}, second = {0};
+    intomo_parallel_job job = {0};
+    intomo_parallel_start(&job, count, &first);
+    while (job.thread && atomic_load(&first.runs) == 0) sched_yield();
+    intomo_parallel_join(&job);
+    const struct timespec pause = {0, 20000000L * (attempt + 1)};
+    nanosleep(&pause, NULL);
+    intomo_parallel_start(&job, count, &second);
+    while (job.thread && atomic_load(&second.runs) == 0) sched_yield();
+    intomo_parallel_join(&job);
+    reused = first.ran_on_tid != gettid() && second.ran_on_tid == first.ran_on_tid;
+  }
+  CHECK(reused);
   /* more jobs held at once than there are records (first, while every
    * record is free): those beyond run in turn, before start returns; all
    * run once */

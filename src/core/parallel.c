@@ -1,14 +1,19 @@
 /* intomo — one job beside the caller (core/parallel.h), on POSIX threads.
  *
- * The thread is detached. A thread can begin long after it was made (on
- * this project's two-vCPU machine 0.4 to 1.2 ms when the other vCPU sleeps,
- * longer when it is busy): a caller that reaches intomo_parallel_join
- * first takes the job back and runs it itself, and the thread, when it
- * begins, finds nothing to do. So a late thread never makes the caller
- * wait longer than running the job in turn would. The job's record, which
- * the caller and the thread share until both are done with it, is one of
- * RECORDS kept here (static: nothing to free, whenever the thread begins
- * or the process ends); when all are in use, the job runs in turn. */
+ * A job goes to a worker thread: one waiting since its last job, when one
+ * is, else a new one. Workers are detached and, their job done, wait for
+ * the next until the process ends: waking a waiting thread is cheaper than
+ * making one, which the caller pays for before it goes on
+ * (docs/performance.md). A worker can begin long after it was asked (on
+ * this project's two-vCPU machine up to a millisecond when the other vCPU
+ * sleeps, longer when it is busy): a caller that reaches
+ * intomo_parallel_join first takes the job back and runs it itself, and
+ * the worker, when it comes to the job, finds nothing to do. So a late
+ * worker never makes the caller wait longer than running the job in turn
+ * would. The job's record, which the caller and the worker share until
+ * both are done with it, is one of RECORDS kept here (static: nothing to
+ * free, whenever the worker begins or the process ends); when all are in
+ * use, the job runs in turn. */
 #include "core/parallel.h"
 
 #include <pthread.h>
@@ -21,18 +26,23 @@ typedef struct parallel_thread {
   void (*run)(void *arg);
   void *arg;
   int state; /* JOB_* */
-  int users; /* the caller and the thread; 0: the record is free */
+  int users; /* the caller and the worker; 0: the record is free */
 } parallel_thread;
 
-/* The records, their fields under `lock`; `done` is signalled whenever a
- * job is done. */
+/* The records and the queue, their fields under `lock`; `done` is
+ * signalled whenever a job is done, `work` when a job is queued. The queue
+ * holds the records handed to waiting workers, never more than there are
+ * waiting (`idle`). */
 static parallel_thread records[RECORDS];
+static parallel_thread *queue[RECORDS];
+static size_t queue_head, queued, idle;
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t done = PTHREAD_COND_INITIALIZER;
+static pthread_cond_t work = PTHREAD_COND_INITIALIZER;
 
-static void *run_job(void *arg) {
-  parallel_thread *t = arg;
-  pthread_mutex_lock(&lock);
+/* Runs t's job unless the caller took it back; `lock` held on entry and on
+ * return. */
+static void run_record(parallel_thread *t) {
   if (t->state == JOB_WAITING) {
     t->state = JOB_RUNNING;
     pthread_mutex_unlock(&lock);
@@ -42,8 +52,35 @@ static void *run_job(void *arg) {
     pthread_cond_broadcast(&done);
   }
   t->users--;
-  pthread_mutex_unlock(&lock);
+}
+
+/* A worker: its first job, then each one queued for it. */
+static void *worker(void *first) {
+  parallel_thread *t = first;
+  pthread_mutex_lock(&lock);
+  for (;;) {
+    run_record(t);
+    idle++;
+    while (queued == 0) pthread_cond_wait(&work, &lock);
+    t = queue[queue_head];
+    queue_head = (queue_head + 1) % RECORDS;
+    queued--;
+    idle--;
+  }
   return NULL;
+}
+
+/* t handed to a waiting worker; 0 when none is waiting. */
+static int hand_to_worker(parallel_thread *t) {
+  pthread_mutex_lock(&lock);
+  const int handed = idle > queued;
+  if (handed) {
+    queue[(queue_head + queued) % RECORDS] = t;
+    queued++;
+    pthread_cond_signal(&work);
+  }
+  pthread_mutex_unlock(&lock);
+  return handed;
 }
 
 /* A free record holding run(arg), in use by two; NULL when none is free. */
@@ -57,13 +94,13 @@ static parallel_thread *record_take(void (*run)(void *arg), void *arg) {
   return t;
 }
 
-/* A detached thread running run_job(t); 0 when none could be made. */
+/* A new detached worker whose first job is t; 0 when none could be made. */
 static int start_thread(parallel_thread *t) {
   pthread_attr_t attr;
   if (pthread_attr_init(&attr) != 0) return 0;
   pthread_t thread;
   const int started = pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED) == 0 &&
-                      pthread_create(&thread, &attr, run_job, t) == 0;
+                      pthread_create(&thread, &attr, worker, t) == 0;
   pthread_attr_destroy(&attr);
   return started;
 }
@@ -71,7 +108,7 @@ static int start_thread(parallel_thread *t) {
 void intomo_parallel_start(intomo_parallel_job *job, void (*run)(void *arg), void *arg) {
   job->thread = NULL;
   parallel_thread *t = record_take(run, arg);
-  if (t && start_thread(t)) {
+  if (t && (hand_to_worker(t) || start_thread(t))) {
     job->thread = t;
     return;
   }

@@ -14,9 +14,10 @@ typedef struct intomo_parallel_job {
   void *thread; /* the thread's handle; NULL when the job already ran */
 } intomo_parallel_job;
 
-/* Starts run(arg) on a new thread; when no thread can be made, runs it
- * here, before returning. Either way, intomo_parallel_join must follow.
- * run must not depend on which thread runs it. */
+/* Starts run(arg) on a worker thread (one waiting since an earlier job, or
+ * a new one); when no thread can be made, runs it here, before returning.
+ * Either way, intomo_parallel_join must follow. run must not depend on
+ * which thread runs it. */
 void intomo_parallel_start(intomo_parallel_job *job, void (*run)(void *arg), void *arg);
 
 /* Waits until the job has run; a job whose thread has not begun yet is
