@@ -30,7 +30,7 @@
 // for PortAudio.
 #define SNDFILE_FUNCTIONS(X)                                                                     \
   X(sf_open) X(sf_open_virtual) X(sf_error) X(sf_strerror) X(sf_command) X(sf_seek)              \
-  X(sf_readf_float) X(sf_write_short) X(sf_close)
+  X(sf_readf_float) X(sf_readf_short) X(sf_write_short) X(sf_close)
 
 static struct {
 #define POINTER(name) __typeof__(&name) name;
@@ -89,6 +89,10 @@ sf_count_t sf_seek(SNDFILE *file, sf_count_t frames, int whence) {
 
 sf_count_t sf_readf_float(SNDFILE *file, float *frames, sf_count_t frame_count) {
   return loaded() ? sndfile.sf_readf_float(file, frames, frame_count) : 0;
+}
+
+sf_count_t sf_readf_short(SNDFILE *file, short *frames, sf_count_t frame_count) {
+  return loaded() ? sndfile.sf_readf_short(file, frames, frame_count) : 0;
 }
 
 sf_count_t sf_write_short(SNDFILE *file, const short *samples, sf_count_t sample_count) {

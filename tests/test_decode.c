@@ -352,6 +352,68 @@ static void test_formats(void) {
   check_file("one-frame.wav", wav16, 16000, 1, 1, sine, sine, "WAV", TOL_PCM16);
 }
 
+/* Every 16-bit value, in mono 16-bit PCM of each container intomo reads as
+ * shorts (and of FLAC, which it does not): intomo's samples are libsndfile's
+ * own float read of the file (normalised) bit for bit. */
+static void test_pcm16_same_as_libsndfile(void) {
+  static const struct {
+    const char *name;
+    int format;
+  } files[] = {
+      {"all16.wav", SF_FORMAT_WAV | SF_FORMAT_PCM_16},
+      {"all16-ex.wav", SF_FORMAT_WAVEX | SF_FORMAT_PCM_16},
+      {"all16.aiff", SF_FORMAT_AIFF | SF_FORMAT_PCM_16},
+      {"all16.caf", SF_FORMAT_CAF | SF_FORMAT_PCM_16},
+      {"all16.au", SF_FORMAT_AU | SF_FORMAT_PCM_16},
+      {"all16.w64", SF_FORMAT_W64 | SF_FORMAT_PCM_16},
+      {"all16.rf64", SF_FORMAT_RF64 | SF_FORMAT_PCM_16},
+      {"all16.flac", SF_FORMAT_FLAC | SF_FORMAT_PCM_16},
+  };
+  /* -32768 .. 32767 and back, longer than one read block */
+  enum { VALUES = 65536, FRAMES = 2 * VALUES + 7 };
+  short *shorts = malloc(FRAMES * sizeof *shorts);
+  float *expected = malloc(FRAMES * sizeof *expected);
+  CHECK(shorts && expected);
+  if (!shorts || !expected) {
+    free(shorts);
+    free(expected);
+    return;
+  }
+  for (size_t i = 0; i < FRAMES; i++)
+    shorts[i] = (short)(i < VALUES ? (long)i - 32768 : 32767 - (long)(i - VALUES) % VALUES);
+  for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
+    const char *path = temp_path(files[k].name);
+    SF_INFO info = {.samplerate = 44100, .channels = 1, .format = files[k].format};
+    SNDFILE *file = sf_open(path, SFM_WRITE, &info);
+    CHECK(file != NULL);
+    if (!file) continue;
+    CHECK(sf_writef_short(file, shorts, FRAMES) == FRAMES);
+    sf_close(file);
+    memset(&info, 0, sizeof info);
+    file = sf_open(path, SFM_READ, &info);
+    CHECK(file != NULL);
+    if (!file) continue;
+    sf_command(file, SFC_SET_NORM_FLOAT, NULL, SF_TRUE);
+    CHECK(sf_readf_float(file, expected, FRAMES) == FRAMES);
+    sf_close(file);
+    intomo_audio audio;
+    intomo_error err;
+    const intomo_status status = intomo_audio_decode_file(path, &audio, &err);
+    CHECK(status == INTOMO_OK && audio.frame_count == FRAMES);
+    if (status != INTOMO_OK) {
+      fprintf(stderr, "test_decode: %s: %s\n", files[k].name, err.message);
+      continue;
+    }
+    const int same = audio.frame_count == FRAMES &&
+                     memcmp(audio.samples, expected, FRAMES * sizeof *expected) == 0;
+    if (!same) fprintf(stderr, "test_decode: %s: not libsndfile's floats\n", files[k].name);
+    CHECK(same);
+    intomo_audio_destroy(&audio);
+  }
+  free(shorts);
+  free(expected);
+}
+
 static void test_ogg(void) {
   SF_INFO probe;
   memset(&probe, 0, sizeof probe);
@@ -666,6 +728,7 @@ static void test_destroy(void) {
 int main(void) {
   make_temp_dir();
   test_formats();
+  test_pcm16_same_as_libsndfile();
   test_ogg();
   test_cancelling_channels();
   test_stdin_and_memory();

@@ -122,6 +122,37 @@ static int all_finite(const float *x, size_t n) {
   return bad == 0;
 }
 
+/* A mono file of 16-bit PCM in a container libsndfile reads with its PCM
+ * codec is read as shorts and scaled here by 2^-15, as libsndfile's own
+ * float read of it does (pcm.c: each short as a float times a float
+ * 1/0x8000, with SFC_SET_NORM_FLOAT): the same floats bit for bit
+ * (tests/test_decode.c), in a loop the compiler vectorises (libsndfile's
+ * conversion, a sample at a time, was most of decoding a 10 s voice). */
+static int reads_as_shorts(const SF_INFO *info) {
+  if (info->channels != 1 || (info->format & SF_FORMAT_SUBMASK) != SF_FORMAT_PCM_16) return 0;
+  switch (info->format & SF_FORMAT_TYPEMASK) {
+    case SF_FORMAT_WAV:
+    case SF_FORMAT_WAVEX:
+    case SF_FORMAT_RF64:
+    case SF_FORMAT_W64:
+    case SF_FORMAT_AIFF:
+    case SF_FORMAT_CAF:
+    case SF_FORMAT_AU:
+      return 1;
+    default:
+      return 0;
+  }
+}
+
+static void scale_shorts(const short *in, sf_count_t n, float *out) {
+  enum { SCALE_LANES = 8 };
+  const float scale = 1.0f / 32768.0f;
+  sf_count_t i = 0;
+  for (; i + SCALE_LANES <= n; i += SCALE_LANES)
+    for (int l = 0; l < SCALE_LANES; l++) out[i + l] = (float)in[i + l] * scale;
+  for (; i < n; i++) out[i] = (float)in[i] * scale;
+}
+
 /* The got frames of block (channels interleaved) into out: the channels'
  * average, or one channel (channel >= 0); energy as read_frames says. The
  * index of the first frame holding a NaN or infinite sample, else -1. */
@@ -160,7 +191,9 @@ static intomo_status read_frames(SNDFILE *file, const SF_INFO *info, const char 
   *count_out = 0;
   const int channels = info->channels;
   const double max_frames = fmin(max_duration_s * info->samplerate, MAX_FRAMES);
-  float *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
+  const int shorts = reads_as_shorts(info);
+  /* floats, or shorts (reads_as_shorts) */
+  void *block = malloc(sizeof(float) * (size_t)DECODE_BLOCK_FRAMES * (size_t)channels);
   /* The header's frame count, when it has one within the limit (a stream's
    * may claim anything): the array grows otherwise. */
   size_t capacity = info->frames > 0 && (double)info->frames <= max_frames
@@ -175,7 +208,8 @@ static intomo_status read_frames(SNDFILE *file, const SF_INFO *info, const char 
   }
   size_t count = 0;
   for (;;) {
-    sf_count_t got = sf_readf_float(file, block, DECODE_BLOCK_FRAMES);
+    sf_count_t got = shorts ? sf_readf_short(file, block, DECODE_BLOCK_FRAMES)
+                            : sf_readf_float(file, block, DECODE_BLOCK_FRAMES);
     if (got <= 0) break;
     if ((double)(count + (size_t)got) > max_frames) {
       free(block);
@@ -204,7 +238,9 @@ static intomo_status read_frames(SNDFILE *file, const SF_INFO *info, const char 
       samples = bigger;
       capacity = grown;
     }
-    const sf_count_t bad = mix_block(block, got, channels, channel, energy, samples + count);
+    if (shorts) scale_shorts(block, got, samples + count);
+    const sf_count_t bad =
+        shorts ? -1 : mix_block(block, got, channels, channel, energy, samples + count);
     if (bad >= 0) {
       free(block);
       free(samples);
