@@ -5,6 +5,7 @@
 #define _GNU_SOURCE
 #include <pthread.h>
 #include <sched.h>
+#include <signal.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <time.h>
@@ -15,6 +16,7 @@
 
 typedef struct counted {
   atomic_int runs;
+  int blocks_interrupt, blocks_fault; /* SIGINT, SIGSEGV in the mask of the thread that ran it */
   pthread_t ran_on;
   pid_t ran_on_tid; /* the kernel's thread id, never reused by a new thread soon */
   atomic_int *release; /* when not NULL, the job waits until it is set,
@@ -29,6 +31,10 @@ static void count(void *arg) {
     while (!atomic_load(c->release)) sched_yield();
   c->ran_on = pthread_self();
   c->ran_on_tid = gettid();
+  sigset_t mask;
+  pthread_sigmask(SIG_BLOCK, NULL, &mask);
+  c->blocks_interrupt = sigismember(&mask, SIGINT) == 1;
+  c->blocks_fault = sigismember(&mask, SIGSEGV) == 1;
   atomic_fetch_add(&c->runs, 1);
 }
 
@@ -55,6 +61,21 @@ int main(void) {
     reused = first.ran_on_tid != gettid() && second.ran_on_tid == first.ran_on_tid;
   }
   CHECK(reused);
+  /* a worker leaves the signals sent to the process to the program's own
+   * threads (SIGINT blocked), not those its own faults raise */
+  {
+    counted c = {0};
+    intomo_parallel_job job = {0};
+    intomo_parallel_start(&job, count, &c);
+    const int on_worker = job.thread != NULL;
+    while (on_worker && atomic_load(&c.runs) == 0) sched_yield();
+    intomo_parallel_join(&job);
+    CHECK(on_worker && c.ran_on_tid != gettid());
+    CHECK(c.blocks_interrupt && !c.blocks_fault);
+    sigset_t mine;
+    pthread_sigmask(SIG_BLOCK, NULL, &mine);
+    CHECK(sigismember(&mine, SIGINT) == 0); /* the caller's own mask as it was */
+  }
   /* more jobs held at once than there are records (first, while every
    * record is free): those beyond run in turn, before start returns; all
    * run once */

@@ -14,9 +14,11 @@
  * both are done with it, is one of RECORDS kept here (static: nothing to
  * free, whenever the worker begins or the process ends); when all are in
  * use, the job runs in turn. */
+#define _POSIX_C_SOURCE 200809L
 #include "core/parallel.h"
 
 #include <pthread.h>
+#include <signal.h>
 #include <stddef.h>
 
 enum { JOB_WAITING, JOB_RUNNING, JOB_DONE, JOB_TAKEN_BACK };
@@ -94,13 +96,25 @@ static parallel_thread *record_take(void (*run)(void *arg), void *arg) {
   return t;
 }
 
-/* A new detached worker whose first job is t; 0 when none could be made. */
+/* A new detached worker whose first job is t; 0 when none could be made.
+ * The worker lives on between jobs, so it is made with the signals sent to
+ * the process blocked (it inherits the mask set here for the moment): a
+ * Ctrl-C or a kill goes to the program's own threads, and a caller that
+ * holds SIGINT back (the outputs' commit) holds it back for the process.
+ * The signals a thread's own fault raises stay unblocked. */
 static int start_thread(parallel_thread *t) {
+  static const int own_faults[] = {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP, SIGSYS, SIGABRT};
+  sigset_t blocked, previous;
+  sigfillset(&blocked);
+  for (size_t i = 0; i < sizeof own_faults / sizeof *own_faults; i++)
+    sigdelset(&blocked, own_faults[i]);
   pthread_attr_t attr;
   if (pthread_attr_init(&attr) != 0) return 0;
   pthread_t thread;
+  pthread_sigmask(SIG_SETMASK, &blocked, &previous);
   const int started = pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED) == 0 &&
                       pthread_create(&thread, &attr, worker, t) == 0;
+  pthread_sigmask(SIG_SETMASK, &previous, NULL);
   pthread_attr_destroy(&attr);
   return started;
 }
