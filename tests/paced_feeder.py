@@ -1,13 +1,15 @@
 """Feeds raw 16-bit mono audio into a FIFO at its own byte rate, over and over.
 
-usage: python3 paced_feeder.py FIFO RAW [RATE_HZ]
+usage: python3 paced_feeder.py FIFO RAW [RATE_HZ [STARTED]]
 
 The FIFO is the infile of an ALSA file-plugin capture device (record_test.sh):
 a take then lasts as long as the voice. The FIFO stays open for writing from
 the first reader on, so that a reader that opens it later (PortAudio opens
 every device when it starts, then the take's stream) always finds a writer
 and waits for the audio, instead of reading an end of file; while no one
-reads, the feed waits where it was.
+reads, the feed waits where it was. STARTED, when given, is a file made once
+the first reader has the FIFO open: a test waits for it, not for a guess at how
+long intomo takes to start.
 """
 import os
 import time
@@ -21,6 +23,8 @@ bytes_per_s = 2.0 * rate_hz
 chunk = int(bytes_per_s) // 50  # 20 ms, less than PIPE_BUF: each write is whole
 position = 0
 out = os.open(fifo, os.O_WRONLY)  # waits for the first reader
+if len(sys.argv) > 4:
+    open(sys.argv[4], "w").close()
 started, sent = time.monotonic(), 0
 while True:
     block = raw[position:position + chunk]

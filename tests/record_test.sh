@@ -77,8 +77,16 @@ EOF
 
 # Feeds RAW into the FIFO at the audio's byte rate, over and over.
 start_feeder() {
-  python3 "$src/tests/paced_feeder.py" "$tmp/paced.fifo" "$1" $rate &
+  rm -f "$tmp/feeder.started"
+  python3 "$src/tests/paced_feeder.py" "$tmp/paced.fifo" "$1" $rate "$tmp/feeder.started" &
   feeder_pid=$!
+}
+# Waits (up to 30 s) until intomo has opened the paced device: a loaded
+# machine (the sanitizer build) can take over a second to get there.
+wait_feeder_started() {
+  local i
+  for i in $(seq 1 300); do [ -e "$tmp/feeder.started" ] && return 0; sleep 0.1; done
+  return 1
 }
 stop_feeder() {
   [ -n "$feeder_pid" ] && kill "$feeder_pid" 2>/dev/null
@@ -259,7 +267,8 @@ start_feeder "$tmp/hum.raw"
 HOME=$paced_home timeout --foreground 60 "$cli" record --device paced --stop-silence 0 -o "$tmp/int/clip.glb" --csv "$tmp/int/clip.csv" \
   </dev/null >"$tmp/int.out" 2>"$tmp/int.err" &
 pid=$!
-sleep 1.8
+wait_feeder_started
+sleep 1.5
 kill -INT $pid
 wait $pid
 rc=$?
@@ -276,7 +285,8 @@ start_feeder "$tmp/hum.raw"
 HOME=$paced_home timeout --foreground 60 "$cli" record --device paced --stop-silence 0 -o "$tmp/int3/clip.glb" \
   </dev/null >"$tmp/int3.out" 2>"$tmp/int3.err" &
 pid=$!
-sleep 1.8
+wait_feeder_started
+sleep 1.5
 kill -INT $pid
 kill -INT $pid
 wait $pid
