@@ -267,15 +267,21 @@ start_feeder "$tmp/hum.raw"
 HOME=$paced_home timeout --foreground 60 "$cli" record --device paced --stop-silence 0 -o "$tmp/int/clip.glb" --csv "$tmp/int/clip.csv" \
   </dev/null >"$tmp/int.out" 2>"$tmp/int.err" &
 pid=$!
+# 3 s from the device's opening: the take (which starts a moment after it)
+# holds at least one whole accent of the looped voice, wherever the loop
+# stands, on a slow machine too (1.5 s could cut the voice to 0.7 s). The
+# take can hold more than 3 s: what the feeder wrote into the FIFO before the
+# take began (at most its 64 KiB, 0.74 s) is read at once.
 wait_feeder_started
-sleep 1.5
+sleep 3
 kill -INT $pid
 wait $pid
 rc=$?
 stop_feeder
 len=$(soxi -D "$tmp/int/clip.wav" 2>/dev/null || echo 0)
-check "Ctrl-C ends the take and keeps it: exit 0, the take kept ($len s) and fitted" \
-  '[ $rc -eq 0 ] && [ -s "$tmp/int/clip.glb" ] && [ -s "$tmp/int/clip.csv" ] && awk -v l="$len" "BEGIN { exit !(l > 0.8 && l < 2.5) }" && grep -q "ended at Ctrl-C" "$tmp/int.out"'
+recorded=$(sed -n 's/^take 1: \([0-9.]*\) s recorded, ended at Ctrl-C.*/\1/p' "$tmp/int.out")
+check "Ctrl-C ends the take and keeps it: exit 0, the take kept ($len s of ${recorded:-?} s recorded) and fitted" \
+  '[ $rc -eq 0 ] && [ -s "$tmp/int/clip.glb" ] && [ -s "$tmp/int/clip.csv" ] && [ -n "$recorded" ] && awk -v l="$len" -v r="$recorded" "BEGIN { exit !(l > 0.8 && l <= r + 0.06 && r <= 3.8) }"'
 check "Ctrl-C: no chatter on standard error" '[ ! -s "$tmp/int.err" ]'
 
 # Two Ctrl-C in a take: it quits; the take's audio is kept and said so, not
