@@ -40,6 +40,17 @@ static void count(void *arg) {
 
 enum { JOBS = 500, HELD = 64 };
 
+/* c counted on a worker, waited for before the join (so not taken back);
+ * 0 when no thread could be made and it ran here. */
+static int run_on_worker(counted *c) {
+  intomo_parallel_job job = {0};
+  intomo_parallel_start(&job, count, c);
+  const int on_worker = job.thread != NULL;
+  while (on_worker && atomic_load(&c->runs) == 0) sched_yield();
+  intomo_parallel_join(&job);
+  return on_worker;
+}
+
 int main(void) {
   caller = pthread_self();
   /* a worker is used again (first, while no other waits): a job run on a
@@ -49,15 +60,10 @@ int main(void) {
   int reused = 0;
   for (int attempt = 0; attempt < 20 && !reused; attempt++) {
     counted first = {0}, second = {0};
-    intomo_parallel_job job = {0};
-    intomo_parallel_start(&job, count, &first);
-    while (job.thread && atomic_load(&first.runs) == 0) sched_yield();
-    intomo_parallel_join(&job);
+    run_on_worker(&first);
     const struct timespec pause = {0, 20000000L * (attempt + 1)};
     nanosleep(&pause, NULL);
-    intomo_parallel_start(&job, count, &second);
-    while (job.thread && atomic_load(&second.runs) == 0) sched_yield();
-    intomo_parallel_join(&job);
+    run_on_worker(&second);
     reused = first.ran_on_tid != gettid() && second.ran_on_tid == first.ran_on_tid;
   }
   CHECK(reused);
@@ -65,12 +71,7 @@ int main(void) {
    * threads (SIGINT blocked), not those its own faults raise */
   {
     counted c = {0};
-    intomo_parallel_job job = {0};
-    intomo_parallel_start(&job, count, &c);
-    const int on_worker = job.thread != NULL;
-    while (on_worker && atomic_load(&c.runs) == 0) sched_yield();
-    intomo_parallel_join(&job);
-    CHECK(on_worker && c.ran_on_tid != gettid());
+    CHECK(run_on_worker(&c) && c.ran_on_tid != gettid());
     CHECK(c.blocks_interrupt && !c.blocks_fault);
     sigset_t mine;
     pthread_sigmask(SIG_BLOCK, NULL, &mine);

@@ -238,9 +238,11 @@ static intomo_status read_frames(SNDFILE *file, const SF_INFO *info, const char 
       samples = bigger;
       capacity = grown;
     }
-    if (shorts) scale_shorts(block, got, samples + count);
-    const sf_count_t bad =
-        shorts ? -1 : mix_block(block, got, channels, channel, energy, samples + count);
+    sf_count_t bad = -1;
+    if (shorts)
+      scale_shorts(block, got, samples + count);
+    else
+      bad = mix_block(block, got, channels, channel, energy, samples + count);
     if (bad >= 0) {
       free(block);
       free(samples);
